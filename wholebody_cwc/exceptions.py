@@ -47,8 +47,13 @@ class PlanningError(WholeBodyCwcError, RuntimeError):
         cause: Human-readable likely cause.
     """
 
-    def __init__(self, message: str, phase: int | None = None, knot: int | None = None,
-                 cause: str | None = None):
+    def __init__(
+        self,
+        message: str,
+        phase: int | None = None,
+        knot: int | None = None,
+        cause: str | None = None,
+    ):
         super().__init__(message)
         self.phase = phase
         self.knot = knot
