@@ -1,0 +1,891 @@
+"""Meshcat visualization of whole-body motions, with an offline HTML export.
+
+The :class:`MotionViewer` draws a Pinocchio robot (its visual meshes), terrain blocks and the
+contact overlays of the paper's figures (CoM path, footstep polygons, friction cones, contact
+forces), animates a motion at real time, and exports the scene as one self-contained HTML page
+(viewer JavaScript inline, meshes as data URLs, no network needed).
+
+Opening the exported page as ``page.html?t=1.5`` seeks the animation to 1.5 s after the motion
+start and pauses it; without ``?t=`` the animation plays once from the start. The page holds its
+``load`` event until the whole scene has been decoded and drawn, so ``chromium --headless
+--screenshot`` captures the final picture and not an empty canvas.
+
+Meshcat is imported lazily (only when a viewer is built), so importing this module is cheap and
+works without meshcat installed. Meshes are read only by :func:`load_visual_model`, never when the
+kinematic model is loaded.
+
+Units: lengths [m], times [s], forces [N]; ``force_scale`` is in [m/N].
+
+Example:
+    >>> import meshcat  # doctest: +SKIP
+    >>> visual_model = load_visual_model(model, urdf_path, package_dirs=[share])  # doctest: +SKIP
+    >>> viewer = MotionViewer(model, visual_model, meshcat.Visualizer())  # doctest: +SKIP
+    >>> box = SceneBox(center, np.eye(3), size)  # doctest: +SKIP
+    >>> viewer.add_overlay(SceneOverlay(boxes=[box]))  # doctest: +SKIP
+    >>> viewer.animate(t, q, fps=30)  # doctest: +SKIP
+    >>> viewer.save_html("motion.html")  # doctest: +SKIP
+    >>> viewer.close()  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import InvalidInputError
+
+if TYPE_CHECKING:  # pragma: no cover
+    import meshcat
+
+__all__ = [
+    "MotionViewer",
+    "SceneBox",
+    "SceneOverlay",
+    "decompose_scaled_placement",
+    "decompose_transform",
+    "load_visual_model",
+]
+
+_MESHCAT_HINT = (
+    "wholebody_cwc.visualization needs the 'meshcat' package (tested with 0.3.2): "
+    "pip install 'meshcat>=0.3.2'"
+)
+
+#: Scale given to unused force arrows of the pool: small enough to be invisible, non-zero so
+#: that three.js can still invert the node matrix.
+_HIDDEN_SCALE = 1e-6
+
+#: Line that meshcat 0.3.2's static HTML uses to create the viewer; the seek script goes after it.
+_VIEWER_LINE = 'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));'
+_COMMAND_MARK = 'fetch("data:application/octet-binary;base64,'
+
+#: Colors (0xRRGGBB).
+FORCE_COLOR = 0xFF0000
+CONE_COLOR = 0x00FFFF
+FOOTSTEP_COLOR = 0x000000
+COM_COLOR = 0xFF7F00
+
+
+def _import_meshcat():
+    """Import meshcat and its submodules, with an install hint on failure."""
+    try:
+        import meshcat
+        import meshcat.animation
+        import meshcat.geometry
+    except ImportError as exc:  # pragma: no cover - meshcat is a declared dependency
+        raise ImportError(_MESHCAT_HINT) from exc
+    return meshcat
+
+
+# --------------------------------------------------------------------------------------------
+# Scene description
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class SceneBox:
+    """A terrain block (a box), drawn as a solid.
+
+    Frozen (its arrays are read-only); compared and hashed by identity since it holds arrays.
+
+    Attributes:
+        center: Box center in the world frame, shape (3,) [m].
+        rotation: Box orientation (world_R_box), shape (3, 3).
+        size: Full edge lengths along the box axes, shape (3,) [m].
+        color: Color as 0xRRGGBB.
+        opacity: Opacity in [0, 1]; below 1 the box is drawn transparent.
+    """
+
+    center: np.ndarray
+    rotation: np.ndarray
+    size: np.ndarray
+    color: int = 0x999999
+    opacity: float = 1.0
+
+    def __post_init__(self) -> None:
+        """Validate and freeze the arrays."""
+        center = _as_array(self.center, (3,), "SceneBox.center")
+        rotation = _as_array(self.rotation, (3, 3), "SceneBox.rotation")
+        size = _as_array(self.size, (3,), "SceneBox.size")
+        if np.any(size <= 0):
+            raise InvalidInputError(f"SceneBox.size must be positive [m], got {size.tolist()}")
+        if (
+            not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-6)
+            or np.linalg.det(rotation) <= 0
+        ):
+            raise InvalidInputError(
+                f"SceneBox.rotation must be a rotation matrix, got {rotation.tolist()}"
+            )
+        if not 0.0 <= float(self.opacity) <= 1.0:
+            raise InvalidInputError(f"SceneBox.opacity must be in [0, 1], got {self.opacity}")
+        for name, value in (("center", center), ("rotation", rotation), ("size", size)):
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+
+
+@dataclass
+class SceneOverlay:
+    """Extras drawn on top of the robot.
+
+    Attributes:
+        boxes: Terrain blocks.
+        com_path: CoM trajectory, shape (N, 3) [m], drawn as a line; ``None`` for none.
+        footsteps: Contact polygons, each of shape (M, 3) [m] (M >= 2 vertices in order),
+            drawn as closed black line loops.
+        friction_cones: Friction cones ``(apex (3,) [m], axis (3,) unit, mu, height [m])``, drawn
+            as cyan semi-transparent cones with their apex at the contact point, opening along
+            ``axis`` with half-angle ``atan(mu)`` (as in Fig. 1 of Dai & Tedrake, 2016).
+        forces: Contact forces, one list per sample of the motion given to
+            :meth:`MotionViewer.animate` (same length as its ``t``); each entry is a list of
+            ``(point (3,) [m], force (3,) [N])``. Drawn as red arrows of length
+            ``|force| * force_scale``, each visible only while its sample is the current one.
+            Without an animation, the first sample's arrows are drawn.
+        force_scale: Arrow length per newton [m/N]; the default 1e-3 draws Talos's weight
+            (about 886 N) as a 0.89 m arrow.
+    """
+
+    boxes: list[SceneBox] = field(default_factory=list)
+    com_path: np.ndarray | None = None
+    footsteps: list[np.ndarray] = field(default_factory=list)
+    friction_cones: list[tuple[np.ndarray, np.ndarray, float, float]] = field(default_factory=list)
+    forces: list[list[tuple[np.ndarray, np.ndarray]]] = field(default_factory=list)
+    force_scale: float = 1e-3
+
+
+# --------------------------------------------------------------------------------------------
+# Helpers
+# --------------------------------------------------------------------------------------------
+
+
+def _as_array(value: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
+    """Convert to a finite float array of the given shape (-1 = any length)."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"{name} must be a numeric array of shape {shape}") from exc
+    ok = arr.ndim == len(shape) and all(s in (-1, n) for s, n in zip(shape, arr.shape))
+    if not ok:
+        raise InvalidInputError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidInputError(f"{name} contains NaN or infinite values")
+    return arr
+
+
+def _rotation_y_to(direction: np.ndarray) -> np.ndarray:
+    """Rotation matrix taking the +y axis (three.js cylinder/cone axis) to ``direction``."""
+    d = direction / np.linalg.norm(direction)
+    return pin.Quaternion.FromTwoVectors(np.array([0.0, 1.0, 0.0]), d).toRotationMatrix()
+
+
+def _homogeneous(rotation: np.ndarray, translation: np.ndarray, scale=None) -> np.ndarray:
+    """4x4 matrix ``[R diag(scale), p; 0 1]``."""
+    T = np.eye(4)
+    T[:3, :3] = rotation if scale is None else rotation @ np.diag(scale)
+    T[:3, 3] = translation
+    return T
+
+
+def _quat_xyzw(rotation: np.ndarray) -> np.ndarray:
+    """Unit quaternion (x, y, z, w), the order three.js uses, of a rotation matrix."""
+    q = pin.Quaternion(np.asarray(rotation, dtype=float))
+    q.normalize()
+    return np.array(q.coeffs(), dtype=float)
+
+
+def _continuous(quat: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
+    """Flip ``quat`` to the hemisphere of ``previous`` so interpolation takes the short way."""
+    if previous is not None and float(np.dot(quat, previous)) < 0.0:
+        return -quat
+    return quat
+
+
+def decompose_transform(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Split ``M = [R diag(s), p; 0 1]`` into translation, rotation and signed scale.
+
+    This follows three.js's ``Matrix4.decompose`` (what meshcat applies to ``set_transform``):
+    ``|s_i|`` are the column norms of the 3x3 block and, when its determinant is negative, the
+    x scale is negated. Using the same convention as the viewer keeps the animated and the static
+    poses of a node interchangeable property by property.
+
+    A mirrored mesh (Talos's right-side links use ``scale="1 -1 1"``) gives a matrix of negative
+    determinant: a quaternion taken from its 3x3 block (what a position + rotation animation
+    does) is wrong; the rotation and the signed scale below are right and the scale must be
+    animated as well.
+
+    Args:
+        matrix: Homogeneous transform with a scaled 3x3 block, shape (4, 4).
+
+    Returns:
+        ``(translation (3,) [m], quaternion (4,) as x y z w, scale (3,))``.
+    """
+    M = np.asarray(matrix, dtype=float)
+    block = M[:3, :3]
+    scale = np.linalg.norm(block, axis=0)
+    if np.any(scale < 1e-12):
+        raise InvalidInputError(f"transform has a zero scale: column norms {scale.tolist()}")
+    if np.linalg.det(block) < 0:
+        scale[0] = -scale[0]
+    return M[:3, 3].copy(), _quat_xyzw(block / scale), scale
+
+
+def decompose_scaled_placement(placement: pin.SE3, mesh_scale: np.ndarray):
+    """Translation, rotation and signed scale of a geometry placement times its mesh scale.
+
+    Args:
+        placement: World placement of the geometry (``oMg``).
+        mesh_scale: Signed mesh scale from the URDF, shape (3,).
+
+    Returns:
+        ``(translation (3,) [m], quaternion (4,) as x y z w, scale (3,))``, see
+        :func:`decompose_transform`.
+    """
+    return decompose_transform(_homogeneous(placement.rotation, placement.translation, mesh_scale))
+
+
+def load_visual_model(
+    model: pin.Model,
+    urdf_path: str | Path,
+    package_dirs: str | Path | Sequence[str | Path] | None = None,
+) -> pin.GeometryModel:
+    """Load the visual geometries (meshes) of a URDF for display.
+
+    This is the only place where meshes are read: the kinematic model is loaded without them.
+
+    Args:
+        model: Kinematic model built from the same URDF.
+        urdf_path: Path of the URDF file.
+        package_dirs: Folders that resolve ``package://`` URIs (for example-robot-data: its
+            ``cmeel.prefix/share`` folder).
+
+    Returns:
+        The visual geometry model.
+
+    Raises:
+        InvalidInputError: If the URDF file does not exist.
+    """
+    urdf_path = Path(urdf_path)
+    if not urdf_path.is_file():
+        raise InvalidInputError(f"URDF file not found: {urdf_path}")
+    if package_dirs is None:
+        dirs: list[str] = []
+    elif isinstance(package_dirs, (str, Path)):
+        dirs = [str(package_dirs)]
+    else:
+        dirs = [str(d) for d in package_dirs]
+    return pin.buildGeomFromUrdf(model, str(urdf_path), pin.GeometryType.VISUAL, package_dirs=dirs)
+
+
+def _seek_script(n_commands: int, camera_target: list[float] | None = None) -> str:
+    """JavaScript injected after the viewer creation in the static page.
+
+    It makes the embedded meshcat commands run in document order (meshcat's page runs each one
+    when its data-URL fetch resolves, in any order) and counts them. The animation is loaded
+    only once all are handled (so that it starts at 0 s with the meshes in place, and no static
+    transform overrides it); then it is seeked to ``?t=`` seconds and paused, or played. It holds
+    the page's ``load`` event (an open, never closed ``document.open()`` in a hidden iframe)
+    until the scene has been rendered for a few frames, or 30 s at most. ``camera_target``
+    (three.js y-up coordinates) becomes the orbit center.
+    """
+    return """
+(function () {
+  var total = %d, handled = 0, released = false, cameraTarget = %s;
+  var query = new URLSearchParams(window.location.search);
+  var seek = query.has("t") ? parseFloat(query.get("t")) : NaN;
+  window.wbcStatus = "loading";
+  var hold = document.createElement("iframe");
+  hold.style.display = "none";
+  document.body.appendChild(hold);
+  var holdDoc = hold.contentDocument;
+  holdDoc.open();
+  holdDoc.write("<p>waiting for the scene</p>");
+  function release(status) {
+    if (released) { return; }
+    released = true;
+    window.wbcStatus = status;
+    document.documentElement.setAttribute("data-wbc-status", status);
+    holdDoc.close();
+  }
+  setTimeout(function () { release("timeout"); }, 30000);
+  function afterFrames(n, callback) {
+    if (n <= 0) { callback(); return; }
+    requestAnimationFrame(function () { afterFrames(n - 1, callback); });
+  }
+  function ready() {
+    if (cameraTarget !== null) {
+      viewer.controls.target.set(cameraTarget[0], cameraTarget[1], cameraTarget[2]);
+      viewer.controls.update();
+    }
+    var animator = viewer.animator;
+    if (pendingAnimation !== null) {
+      var options = pendingAnimation[1];
+      var play = options.play === undefined ? true : options.play;
+      options.play = true;  // actions must be running to be seeked
+      setAnimation(pendingAnimation[0], options);
+      if (!isNaN(seek)) {
+        animator.pause();
+        var t = Math.max(0, Math.min(animator.duration, seek));
+        animator.seek(t);
+        animator.display_progress(t);
+      } else if (!play) {
+        animator.pause();
+        animator.reset();
+      }
+    }
+    viewer.set_dirty();
+    afterFrames(3, function () { release(isNaN(seek) ? "playing" : "seeked"); });
+  }
+  window.wbcSeek = function (t) {
+    viewer.animator.pause();
+    viewer.animator.seek(t);
+    viewer.animator.display_progress(t);
+  };
+  // meshcat's page fetches every command (a data: URL) and handles it when its fetch resolves,
+  // in no fixed order, so the scene (and its draw order, visible where surfaces coincide)
+  // could differ between loads. The fetches hand their bytes over in document order instead.
+  var gates = [], issued = 0;
+  function gate(k) {
+    if (!gates[k]) {
+      var g = {};
+      g.promise = new Promise(function (resolve) { g.open = resolve; });
+      gates[k] = g;
+    }
+    return gates[k];
+  }
+  function oneDone() {
+    handled += 1;
+    gate(handled).open();
+    if (handled === total) { ready(); }
+  }
+  gate(0).open();
+  var realFetch = window.fetch.bind(window);
+  window.fetch = function (url) {
+    if (issued < total && typeof url === "string" &&
+        url.lastIndexOf("data:application/octet-binary;base64,", 0) === 0) {
+      var k = issued++;
+      var bytes = realFetch(url).then(function (res) { return res.arrayBuffer(); });
+      var ordered = gate(k).promise.then(function () { return bytes; });
+      ordered.catch(function (err) { console.error("meshcat command", k, err); oneDone(); });
+      return Promise.resolve({ arrayBuffer: function () { return ordered; } });
+    }
+    return realFetch.apply(window, arguments);
+  };
+  // The animation is loaded only once every static transform has been applied: three.js's mixer
+  // writes a property only when its value differs from the last one it wrote (or, at start,
+  // from the object's state), so a later set_transform would otherwise stick.
+  var pendingAnimation = null;
+  var setAnimation = viewer.set_animation.bind(viewer);
+  viewer.set_animation = function (animations, options) {
+    if (handled < total) { pendingAnimation = [animations, options || {}]; return; }
+    setAnimation(animations, options);
+  };
+  var handle = viewer.handle_command_bytearray.bind(viewer);
+  viewer.handle_command_bytearray = function (bytes) {
+    try { handle(bytes); } finally { oneDone(); }
+  };
+  if (total === 0) { requestAnimationFrame(ready); }
+})();
+""" % (n_commands, json.dumps(camera_target))
+
+
+# --------------------------------------------------------------------------------------------
+# Viewer
+# --------------------------------------------------------------------------------------------
+
+
+class MotionViewer:
+    """Show a robot, terrain and contact overlays in Meshcat, and animate whole-body motions.
+
+    Args:
+        model: Kinematic model of the robot.
+        visual_model: Visual geometries (see :func:`load_visual_model`).
+        viewer: Meshcat visualizer to draw into. ``None`` starts a private meshcat server
+            (stopped by :meth:`close`).
+        root_name: Scene-tree name of the robot; overlays go under ``<root_name>_overlay``.
+
+    Attributes:
+        model: The kinematic model.
+        visual_model: The visual geometry model.
+        viewer: The meshcat visualizer.
+        root_name: Scene-tree name of the robot.
+        force_scale: Arrow length per newton [m/N] used for contact forces.
+        animation: The last ``meshcat.animation.Animation`` set by :meth:`animate` (keys are
+            frame indices at its ``default_framerate``), or ``None``.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        visual_model: pin.GeometryModel,
+        viewer: meshcat.Visualizer | None = None,
+        root_name: str = "robot",
+    ) -> None:
+        """Load the robot meshes into the viewer and show the neutral configuration."""
+        meshcat = _import_meshcat()
+        from pinocchio.visualize import MeshcatVisualizer
+
+        if not root_name or "/" in root_name:
+            raise InvalidInputError(
+                f"root_name must be a non-empty name without '/', got {root_name!r}"
+            )
+        self.model = model
+        self.visual_model = visual_model
+        self.root_name = root_name
+        self.viewer = meshcat.Visualizer() if viewer is None else viewer
+        self.force_scale = 1e-3
+        self._closed = False
+        self._data = model.createData()
+        self._visual_data = pin.GeometryData(visual_model)
+        self._overlay_root = f"{root_name}_overlay"
+        self._overlays: list[SceneOverlay] = []
+        self._n_arrows = 0
+        self._n_overlay_items = 0
+        self._camera_target: list[float] | None = None
+        self.animation = None
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            loader = MeshcatVisualizer(model, None, visual_model)
+            loader.initViewer(viewer=self.viewer, open=False)
+            loader.loadViewerModel(rootNodeName=root_name)
+        self._node_names = [
+            loader.getViewerNodeName(g, pin.GeometryType.VISUAL)
+            for g in visual_model.geometryObjects
+        ]
+        self._mesh_scales = [
+            np.array(g.meshScale, dtype=float) for g in visual_model.geometryObjects
+        ]
+        self.display(pin.neutral(model))
+
+    # ----------------------------------------------------------------------------------------
+    # Robot
+    # ----------------------------------------------------------------------------------------
+
+    def _check_q(self, q: Any, name: str = "q") -> np.ndarray:
+        return _as_array(q, (self.model.nq,), name)
+
+    def _geometry_poses(self, q: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """(translation, quaternion xyzw, signed scale) of every visual geometry at ``q``."""
+        pin.forwardKinematics(self.model, self._data, q)
+        pin.updateGeometryPlacements(self.model, self._data, self.visual_model, self._visual_data)
+        return [
+            decompose_scaled_placement(self._visual_data.oMg[i], self._mesh_scales[i])
+            for i in range(self.visual_model.ngeoms)
+        ]
+
+    def display(self, q: np.ndarray) -> None:
+        """Place the robot at configuration ``q`` (shape (nq,)).
+
+        Args:
+            q: Configuration vector (Pinocchio layout; free-flyer quaternion x y z w).
+        """
+        q = self._check_q(q)
+        pin.forwardKinematics(self.model, self._data, q)
+        pin.updateGeometryPlacements(self.model, self._data, self.visual_model, self._visual_data)
+        for i, node in enumerate(self._node_names):
+            oMg = self._visual_data.oMg[i]
+            self.viewer[node].set_transform(
+                _homogeneous(oMg.rotation, oMg.translation, self._mesh_scales[i])
+            )
+
+    def set_camera(
+        self, position: Sequence[float], target: Sequence[float] = (0.0, 0.0, 0.0)
+    ) -> None:
+        """Place the default camera.
+
+        meshcat 0.3.2 cannot move the orbit center through its commands: the live viewer keeps
+        looking at the world origin. The exported page (:meth:`static_html`) also sets the orbit
+        center to ``target``.
+
+        Args:
+            position: Camera position in the world frame, shape (3,) [m].
+            target: Point looked at (and orbited around) in the exported page, shape (3,) [m].
+        """
+        position = _as_array(position, (3,), "position")
+        target = _as_array(target, (3,), "target")
+        if np.linalg.norm(position - target) < 1e-6:
+            raise InvalidInputError("camera position and target must differ")
+        # three.js is y-up: world (x, y, z) -> (x, z, -y); the camera's parent frames cancel out.
+        self.viewer["/Cameras/default/rotated/<object>"].set_property(
+            "position", [float(position[0]), float(position[2]), float(-position[1])]
+        )
+        self._camera_target = [float(target[0]), float(target[2]), float(-target[1])]
+
+    # ----------------------------------------------------------------------------------------
+    # Overlays
+    # ----------------------------------------------------------------------------------------
+
+    def add_overlay(self, overlay: SceneOverlay) -> None:
+        """Draw terrain blocks, CoM path, footsteps and friction cones; keep the forces.
+
+        Overlays accumulate; their forces are animated by :meth:`animate` (the first sample's
+        arrows are drawn right away).
+
+        Args:
+            overlay: Items to draw.
+        """
+        meshcat = _import_meshcat()
+        g = meshcat.geometry
+        root = self.viewer[self._overlay_root]
+        if overlay.force_scale <= 0 or not math.isfinite(overlay.force_scale):
+            raise InvalidInputError(
+                f"force_scale must be positive [m/N], got {overlay.force_scale}"
+            )
+
+        def new_node(kind: str):
+            self._n_overlay_items += 1
+            return root[f"{kind}/{self._n_overlay_items}"]
+
+        for box in overlay.boxes:
+            if not isinstance(box, SceneBox):
+                raise InvalidInputError(
+                    f"boxes must hold SceneBox objects, got {type(box).__name__}"
+                )
+            node = new_node("boxes")
+            node.set_object(
+                g.Box(box.size.tolist()),
+                g.MeshLambertMaterial(color=int(box.color), opacity=float(box.opacity)),
+            )
+            node.set_transform(_homogeneous(box.rotation, box.center))
+
+        if overlay.com_path is not None:
+            path = _as_array(overlay.com_path, (-1, 3), "com_path")
+            if len(path) >= 2:
+                new_node("com_path").set_object(
+                    g.Line(
+                        g.PointsGeometry(path.T.astype(np.float32)),
+                        g.LineBasicMaterial(color=COM_COLOR, linewidth=2),
+                    )
+                )
+
+        for k, polygon in enumerate(overlay.footsteps):
+            poly = _as_array(polygon, (-1, 3), f"footsteps[{k}]")
+            if len(poly) < 2:
+                raise InvalidInputError(
+                    f"footsteps[{k}] needs at least 2 vertices, got {len(poly)}"
+                )
+            new_node("footsteps").set_object(
+                g.LineLoop(
+                    g.PointsGeometry(poly.T.astype(np.float32)),
+                    g.LineBasicMaterial(color=FOOTSTEP_COLOR, linewidth=2),
+                )
+            )
+
+        for k, cone in enumerate(overlay.friction_cones):
+            try:
+                apex, axis, mu, height = cone
+            except (TypeError, ValueError) as exc:
+                raise InvalidInputError(
+                    f"friction_cones[{k}] must be (apex, axis, mu, height), got {cone!r}"
+                ) from exc
+            apex = _as_array(apex, (3,), f"friction_cones[{k}] apex")
+            axis = _as_array(axis, (3,), f"friction_cones[{k}] axis")
+            mu, height = float(mu), float(height)
+            if np.linalg.norm(axis) < 1e-9 or not mu > 0 or not height > 0:
+                raise InvalidInputError(
+                    f"friction_cones[{k}]: axis must be non-zero, mu and height positive "
+                    f"(got mu={mu}, height={height})"
+                )
+            axis = axis / np.linalg.norm(axis)
+            node = new_node("friction_cones")
+            # three.js cylinder: axis +y, centered; radiusBottom = 0 puts the apex at -height/2.
+            node.set_object(
+                g.Cylinder(height, radiusTop=mu * height, radiusBottom=0.0),
+                g.MeshLambertMaterial(color=CONE_COLOR, opacity=0.35, depthWrite=False),
+            )
+            node.set_transform(_homogeneous(_rotation_y_to(axis), apex + 0.5 * height * axis))
+
+        if overlay.forces:
+            self.force_scale = float(overlay.force_scale)
+            forces = self._check_forces(overlay.forces, None, "overlay.forces")
+            self._ensure_arrows(max(len(f) for f in forces))
+            self._show_arrows(forces[0])
+        self._overlays.append(overlay)
+
+    def _check_forces(self, forces, n_samples: int | None, name: str):
+        """Validate per-sample force lists; returns lists of (point, force) arrays."""
+        if n_samples is not None and len(forces) != n_samples:
+            raise InvalidInputError(
+                f"{name} must have one list per sample of t ({n_samples}), got {len(forces)}"
+            )
+        out = []
+        for k, frame in enumerate(forces):
+            items = []
+            for j, item in enumerate(frame):
+                try:
+                    point, force = item
+                except (TypeError, ValueError) as exc:
+                    raise InvalidInputError(
+                        f"{name}[{k}][{j}] must be (point (3,), force (3,)), got {item!r}"
+                    ) from exc
+                items.append(
+                    (
+                        _as_array(point, (3,), f"{name}[{k}][{j}] point"),
+                        _as_array(force, (3,), f"{name}[{k}][{j}] force"),
+                    )
+                )
+            out.append(items)
+        return out
+
+    # Force arrows: a fixed pool of (shaft, head) nodes re-posed every animation frame.
+    _SHAFT_RADIUS = 0.006
+    _HEAD_RADIUS = 0.016
+    _HEAD_LENGTH = 0.045
+
+    def _arrow_nodes(self, i: int) -> tuple[str, str]:
+        return (f"{self._overlay_root}/forces/{i}/shaft", f"{self._overlay_root}/forces/{i}/head")
+
+    def _ensure_arrows(self, n: int) -> None:
+        """Create arrow objects until the pool holds ``n``."""
+        g = _import_meshcat().geometry
+        material = g.MeshLambertMaterial(color=FORCE_COLOR)
+        while self._n_arrows < n:
+            shaft, head = self._arrow_nodes(self._n_arrows)
+            self.viewer[shaft].set_object(g.Cylinder(1.0, radius=self._SHAFT_RADIUS), material)
+            self.viewer[head].set_object(
+                g.Cylinder(self._HEAD_LENGTH, radiusTop=0.0, radiusBottom=self._HEAD_RADIUS),
+                material,
+            )
+            self._n_arrows += 1
+
+    def _arrow_poses(self, items, rest: list[np.ndarray] | None = None):
+        """Pose of every pool arrow: list of (shaft (p, q, s), head (p, q, s)).
+
+        Unused arrows get a tiny scale. ``rest`` (updated in place) keeps, per arrow, the last
+        point it was drawn at, where it is parked while hidden, so that three.js interpolation
+        between frames never sweeps an arrow across the scene.
+        """
+        poses = []
+        for i in range(self._n_arrows):
+            anchor = np.zeros(3) if rest is None else rest[i]
+            hidden = (anchor, np.array([0.0, 0.0, 0.0, 1.0]), np.full(3, _HIDDEN_SCALE))
+            if i >= len(items):
+                poses.append((hidden, hidden))
+                continue
+            point, force = items[i]
+            if rest is not None:
+                rest[i] = point
+            length = float(np.linalg.norm(force)) * self.force_scale
+            if length < 1e-6:
+                poses.append((hidden, hidden))
+                continue
+            d = force / np.linalg.norm(force)
+            quat = _quat_xyzw(_rotation_y_to(d))
+            head_len = min(self._HEAD_LENGTH, length)
+            shaft_len = max(length - head_len, _HIDDEN_SCALE)
+            shaft = (point + 0.5 * shaft_len * d, quat, np.array([1.0, shaft_len, 1.0]))
+            k = head_len / self._HEAD_LENGTH
+            head = (point + (shaft_len + 0.5 * head_len) * d, quat, np.full(3, k))
+            poses.append((shaft, head))
+        return poses
+
+    def _show_arrows(self, items) -> None:
+        for i, (shaft, head) in enumerate(self._arrow_poses(items)):
+            for node, (p, quat, s) in zip(self._arrow_nodes(i), (shaft, head)):
+                R = pin.Quaternion(quat[3], quat[0], quat[1], quat[2]).toRotationMatrix()
+                self.viewer[node].set_transform(_homogeneous(R, p, s))
+
+    # ----------------------------------------------------------------------------------------
+    # Animation
+    # ----------------------------------------------------------------------------------------
+
+    def _resample(self, t: np.ndarray, q: np.ndarray, fps: float):
+        """Frame times (from 0) and configurations at ``fps``, plus the source sample index."""
+        duration = float(t[-1] - t[0])
+        n_full = int(math.floor(duration * fps + 1e-9))
+        taus = [k / fps for k in range(n_full + 1)]
+        if duration - taus[-1] > 1e-9:
+            taus.append(duration)  # exact end, at a fractional frame index
+        rel = t - t[0]
+        configs, samples = [], []
+        for tau in taus:
+            i = int(np.searchsorted(rel, tau + 1e-12, side="right")) - 1
+            i = min(max(i, 0), len(t) - 1)
+            samples.append(i)
+            if i >= len(t) - 1:
+                configs.append(q[-1].copy())
+                continue
+            alpha = (tau - rel[i]) / (rel[i + 1] - rel[i])
+            configs.append(pin.interpolate(self.model, q[i], q[i + 1], float(np.clip(alpha, 0, 1))))
+        return np.array(taus), configs, samples
+
+    def animate(
+        self,
+        t: np.ndarray,
+        q: np.ndarray,
+        overlay_forces: list[list[tuple[np.ndarray, np.ndarray]]] | None = None,
+        fps: float = 30,
+        *,
+        force_scale: float | None = None,
+        play: bool = True,
+        repetitions: int = 1,
+    ) -> int:
+        """Set a real-time animation of the motion ``q(t)`` (and of the contact forces).
+
+        The motion is resampled at ``fps`` frames per second (configurations interpolated on
+        the configuration manifold with ``pin.interpolate``; the last frame is exactly at
+        ``t[-1]``), so that the browser plays it at real time: animation time ``s`` shows the
+        motion at ``t[0] + s``. Each geometry is animated through its position, rotation and
+        signed scale (mirrored meshes stay right). Forces are held from sample ``i`` until
+        sample ``i + 1``.
+
+        Args:
+            t: Sample times, shape (N,) [s], strictly increasing.
+            q: Configurations, shape (N, nq).
+            overlay_forces: Contact forces, one list of ``(point (3,) [m], force (3,) [N])`` per
+                sample. ``None`` uses the forces of the overlays added so far, if their length
+                matches N.
+            fps: Frames per second of the resampled animation.
+            force_scale: Arrow length per newton [m/N]; ``None`` keeps :attr:`force_scale`.
+            play: Start playing as soon as a browser loads the scene.
+            repetitions: How many times the animation plays.
+
+        Returns:
+            The number of animation frames.
+
+        Raises:
+            InvalidInputError: On malformed times, configurations or forces.
+        """
+        meshcat = _import_meshcat()
+        t = _as_array(t, (-1,), "t")
+        q = _as_array(q, (-1, self.model.nq), "q")
+        if len(t) == 0 or len(q) != len(t):
+            raise InvalidInputError(
+                f"t and q must have the same non-zero length, got {len(t)}, {len(q)}"
+            )
+        if len(t) > 1 and np.any(np.diff(t) <= 0):
+            raise InvalidInputError("t must be strictly increasing")
+        if not (math.isfinite(fps) and fps > 0):
+            raise InvalidInputError(f"fps must be positive, got {fps}")
+        if force_scale is not None:
+            if not (math.isfinite(force_scale) and force_scale > 0):
+                raise InvalidInputError(f"force_scale must be positive [m/N], got {force_scale}")
+            self.force_scale = float(force_scale)
+        if overlay_forces is None:
+            stored = [o.forces for o in self._overlays if o.forces]
+            overlay_forces = stored[-1] if stored and len(stored[-1]) == len(t) else None
+            if stored and overlay_forces is None:
+                warnings.warn(
+                    "overlay forces do not match the number of samples of t; not animated",
+                    stacklevel=2,
+                )
+        forces = None
+        if overlay_forces is not None:
+            forces = self._check_forces(overlay_forces, len(t), "overlay_forces")
+            self._ensure_arrows(max((len(f) for f in forces), default=0))
+
+        taus, configs, samples = self._resample(t, q, fps)
+        anim = meshcat.animation.Animation(default_framerate=fps)
+        last_quat: dict[str, np.ndarray] = {}
+
+        def put(frame_vis, node: str, pose, with_scale: bool) -> None:
+            p, quat, s = pose
+            quat = _continuous(quat, last_quat.get(node))
+            last_quat[node] = quat
+            fv = frame_vis[node]
+            fv.set_property("position", "vector3", [float(x) for x in p])
+            fv.set_property("quaternion", "quaternion", [float(x) for x in quat])
+            if with_scale:
+                fv.set_property("scale", "vector3", [float(x) for x in s])
+
+        n_frames = len(taus)
+        rest = [np.zeros(3) for _ in range(self._n_arrows)]
+        if forces is not None:  # park each arrow at its first point from the start
+            for frame in reversed(forces):
+                for i, (point, _) in enumerate(frame):
+                    rest[i] = point
+        for k, (tau, qk) in enumerate(zip(taus, configs)):
+            frame_vis = anim.at_frame(self.viewer, float(tau * fps))
+            # Mesh scales are constant: keys at the first and the last frame are enough.
+            ends = k == 0 or k == n_frames - 1
+            for node, pose in zip(self._node_names, self._geometry_poses(qk)):
+                put(frame_vis, node, pose, ends)
+            if forces is not None:
+                for i, (shaft, head) in enumerate(self._arrow_poses(forces[samples[k]], rest)):
+                    shaft_node, head_node = self._arrow_nodes(i)
+                    put(frame_vis, shaft_node, shaft, True)
+                    put(frame_vis, head_node, head, True)
+        self.display(configs[0])
+        self._show_arrows(forces[0] if forces is not None else [])
+        self.viewer.set_animation(anim, play=play, repetitions=int(repetitions))
+        self.animation = anim
+        return n_frames
+
+    # ----------------------------------------------------------------------------------------
+    # Export and shutdown
+    # ----------------------------------------------------------------------------------------
+
+    def static_html(self) -> str:
+        """Self-contained HTML page of the current scene, animation included.
+
+        The page needs no network (viewer JavaScript inline, assets as data URLs). Opening it as
+        ``page.html?t=1.5`` seeks the animation to 1.5 s (animation time, i.e. ``t[0] + 1.5`` of
+        the motion) and pauses; without ``?t=`` it plays from the start once everything is
+        loaded. The page's ``load`` event is held until the scene has been drawn (30 s at
+        most), and ``window.wbcStatus`` becomes ``"seeked"``, ``"playing"`` or ``"timeout"``;
+        ``window.wbcSeek(t)`` seeks from the browser console. The status is also the
+        ``data-wbc-status`` attribute of ``<html>`` (visible with ``chromium --dump-dom``).
+
+        Returns:
+            The HTML text.
+        """
+        html = self.viewer.static_html()
+        if _VIEWER_LINE not in html:
+            warnings.warn(
+                "unexpected meshcat static HTML layout: the ?t= seek script was not injected",
+                stacklevel=2,
+            )
+            return html
+        script = _seek_script(html.count(_COMMAND_MARK), self._camera_target)
+        return html.replace(_VIEWER_LINE, _VIEWER_LINE + script, 1)
+
+    def save_html(self, path: str | Path) -> Path:
+        """Write :meth:`static_html` to ``path`` (UTF-8) and return the path."""
+        path = Path(path)
+        path.write_text(self.static_html(), encoding="utf-8")
+        return path
+
+    def close(self) -> None:
+        """Stop the viewer's meshcat server process; never raises, safe to call twice.
+
+        meshcat 0.3.2's ``Visualizer.close()`` raises, so the server subprocess is terminated
+        directly. A viewer passed in by the caller is stopped too.
+        """
+        if self._closed:
+            return
+        self._closed = True
+        window = getattr(self.viewer, "window", None)
+        proc = getattr(window, "server_proc", None)
+        try:
+            if proc is not None and proc.poll() is None:
+                proc.terminate()
+                try:
+                    proc.wait(timeout=5)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait(timeout=5)
+            for stream in (getattr(proc, "stdout", None), getattr(proc, "stderr", None)):
+                if stream is not None:
+                    stream.close()
+        except Exception:  # noqa: BLE001 - closing must not raise
+            pass
+        try:
+            window.zmq_socket.close(linger=0)
+        except Exception:  # noqa: BLE001
+            pass
+
+    def __enter__(self) -> MotionViewer:
+        """Return self (use ``with MotionViewer(...) as viewer:``)."""
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        """Close the viewer."""
+        self.close()
