@@ -1,0 +1,279 @@
+"""Centroidal consistency of CWC plans (eqs. 4, 8, 10-14, 18, 23), re-derived independently."""
+
+import json
+
+import numpy as np
+import pytest
+from scipy.optimize import nnls
+
+from wholebody_cwc import (
+    BoundaryConditions,
+    CentroidalPlan,
+    ComPolytope,
+    ContactSchedule,
+    ContactSurface,
+    CwcPlanner,
+    CwcWeights,
+    Footstep,
+    GaitTiming,
+    PlanFileError,
+    PlanningError,
+    paper_box_regions,
+)
+from wholebody_cwc.scenarios import flat_walk_footsteps
+from wholebody_cwc.spatial import rotation_about_axis
+
+TIMING = GaitTiming(
+    dt=0.05,
+    initial_double_support=0.6,
+    single_support=0.5,
+    double_support=0.2,
+    final_double_support=0.6,
+)
+
+
+@pytest.fixture(scope="module")
+def walk(talos):
+    left, right, steps = flat_walk_footsteps(talos, 3, 0.2)
+    schedule = ContactSchedule.from_footsteps(left, right, steps, TIMING)
+    planner = CwcPlanner(schedule, talos.mass, "talos", nominal_com_height=talos.nominal_com_height)
+    boundary = BoundaryConditions(initial_com=talos.nominal_com)
+    return planner, boundary
+
+
+@pytest.fixture(scope="module")
+def plan(walk):
+    planner, boundary = walk
+    return planner.plan(boundary)
+
+
+def tilted_schedule(talos, mu=0.4, angle=15.0):
+    """Two steps onto blocks tilted about different axes."""
+    q = talos.q_nominal
+    left0, right0 = talos.sole_contact(q, "left", mu), talos.sole_contact(q, "right", mu)
+    steps = []
+    for k, (foot, axis, sign) in enumerate(
+        (("left", [0, 1, 0], 1), ("right", [1, 0, 0], -1), ("left", [1, 0, 0], 1)), start=1
+    ):
+        base = left0 if foot == "left" else right0
+        rotation = rotation_about_axis(axis, sign * np.radians(angle))
+        position = base.position + [0.25 * k if k < 3 else 0.5, 0.0, 0.05 * k]
+        steps.append(
+            Footstep(foot, ContactSurface(f"{foot}{k}", position, rotation, base.vertices, mu))
+        )
+    return ContactSchedule.from_footsteps(left0, right0, steps, TIMING)
+
+
+def test_paper_flat_has_549_knots_and_9333_variables(talos):
+    from wholebody_cwc.scenarios import paper_flat
+
+    scenario = paper_flat(talos)
+    assert scenario.schedule.n_knots == 549
+    planner = CwcPlanner(
+        scenario.schedule,
+        talos.mass,
+        momentum_bound="vertices",
+        nominal_com_height=talos.nominal_com_height,
+    )
+    problem = planner.problem(BoundaryConditions(initial_com=scenario.initial_com), CwcWeights())
+    assert problem.n_variables == 9333 == problem.n_paper_variables
+    assert len(planner.cache) < len(scenario.schedule.phases)  # phases share their cones
+
+
+def test_integration_residuals(plan):
+    assert np.all(plan.integration_residuals() <= 1e-8)
+
+
+def test_wrench_in_cone_with_reported_margin(walk, plan):
+    planner, _ = walk
+    wrench = plan.wrench
+    for i in range(plan.n_knots):
+        cone = planner.cones[plan.phase[i]]
+        # NNLS over the friction-cone generators reproduces the wrench (it is in the CWC)
+        _, residual = nnls(cone.generators, wrench[i], maxiter=10000)
+        assert residual <= 1e-6 * np.linalg.norm(wrench[i])
+        # the margin recomputed from the wrench (eq. 8) is the reported ε
+        margin = cone.margin(wrench[i], plan.disturbance_points[i], plan.disturbance_norm)
+        assert margin == pytest.approx(plan.margin[i], rel=1e-6, abs=1e-6)
+        assert plan.margin[i] >= -1e-7
+
+
+def test_wrench_is_newton_euler_of_the_trajectory(plan, talos):
+    # eq. 4: force = m (r̈ - g), torque about O = k̇_O - r × m g
+    g = np.array([0, 0, -9.81])
+    np.testing.assert_allclose(plan.wrench[:, :3], talos.mass * (plan.rdd - g))
+    np.testing.assert_allclose(plan.wrench[:, 3:], plan.k_O_dot - np.cross(plan.r, talos.mass * g))
+
+
+def test_momentum_bound_and_region(walk, plan):
+    planner, _ = walk
+    assert np.all(plan.s >= plan.k_G_l1 - 1e-7)  # eq. 18 bounds |k_G|_1 (eq. 12-13)
+    for i in range(plan.n_knots):
+        region = planner.regions[plan.phase[i]]
+        assert region.contains(plan.r[i], 1e-7)
+        # literal eq. 18 at every vertex
+        bound = max(
+            alpha @ (plan.k_O[i] - plan.mass * np.cross(v, plan.rd[i]))
+            for v in region.vertices
+            for alpha in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+        )
+        assert plan.s[i] == pytest.approx(bound, abs=1e-6)  # s is minimized: the bound is tight
+
+
+def test_boundary_conditions(walk, plan, talos):
+    np.testing.assert_allclose(plan.r[0], talos.nominal_com, atol=1e-9)
+    for array in (plan.rd[0], plan.rdd[0], plan.k_O[0], plan.k_O_dot[0], plan.rd[-1], plan.k_O[-1]):
+        np.testing.assert_allclose(array, 0.0, atol=1e-9)
+
+
+def test_evaluation_between_knots_is_consistent_with_eq_11(plan):
+    state = plan.at(plan.t)
+    np.testing.assert_allclose(state["r"], plan.r, atol=1e-12)
+    np.testing.assert_allclose(state["rd"], plan.rd, atol=1e-12)
+    # finite differences of r(t) match rd(t) inside an interval
+    i = 10
+    t = 0.5 * (plan.t[i] + plan.t[i + 1])
+    h = 1e-6
+    fd = (plan.at(t + h)["r"] - plan.at(t - h)["r"]) / (2 * h)
+    np.testing.assert_allclose(plan.at(t)["rd"], fd, atol=1e-6)
+    np.testing.assert_allclose(plan.at(t)["rdd"], plan.rdd[i + 1])
+
+
+def test_reduced_and_literal_reach_the_same_optimum(walk, plan):
+    planner, boundary = walk
+    literal = CwcPlanner(
+        planner.schedule, planner.mass, regions=planner.regions, momentum_bound="vertices"
+    ).plan(boundary)
+    assert plan.solver["n_variables"] - literal.solver["n_variables"] == 6 * plan.n_knots
+    assert literal.solver["objective"] == pytest.approx(plan.solver["objective"], rel=1e-8)
+    np.testing.assert_allclose(literal.r, plan.r, atol=1e-6)
+
+
+@pytest.mark.parametrize("solver", ["clarabel"])
+def test_backends_agree(walk, plan, solver):
+    planner, boundary = walk
+    other = planner.plan(boundary, solver=solver)
+    assert other.solver["objective"] == pytest.approx(plan.solver["objective"], rel=1e-5)
+    scale = np.abs(plan.r).max()
+    assert np.abs(other.r - plan.r).max() <= 1e-5 * scale * 10
+
+
+def test_resolve_with_new_data_does_not_rebuild(walk):
+    planner, boundary = walk
+    planner.plan(boundary)
+    problem = planner.problem(boundary, CwcWeights())
+    matrix = problem.G
+    moved = BoundaryConditions(initial_com=boundary.initial_com + [0.01, 0.0, -0.01])
+    plan = planner.plan(moved, weights=CwcWeights(margin=2.0))
+    assert planner.problem(moved, CwcWeights(margin=2.0)).G is matrix
+    np.testing.assert_allclose(plan.r[0], moved.initial_com)
+    assert plan.weights["margin"] == 2.0
+
+
+def test_save_load_round_trip(plan, tmp_path):
+    path = plan.save(tmp_path / "plan.json")
+    again = CentroidalPlan.load(path)
+    for key in ("t", "r", "rd", "rdd", "k_O", "k_O_dot", "margin", "s", "disturbance_points"):
+        np.testing.assert_array_equal(getattr(again, key), getattr(plan, key))
+    assert again.to_dict() == json.loads(path.read_text())
+    assert again.solver == plan.solver
+
+
+def test_plan_file_is_enough_to_rebuild_the_optimum(plan, tmp_path):
+    pytest.importorskip("cvxpy")
+    from wholebody_cwc.cvxpy_reference import solve_reference
+
+    data = json.loads(plan.save(tmp_path / "plan.json").read_text())
+    reference = solve_reference(data)
+    assert reference["status"] == "optimal"
+    assert reference["objective"] == pytest.approx(plan.solver["objective"], rel=1e-6)
+    np.testing.assert_allclose(reference["values"]["r"], plan.r, atol=1e-5)
+
+
+@pytest.mark.parametrize(
+    ("mutate", "message"),
+    [
+        (lambda d: d.update(version=2), "version"),
+        (lambda d: d.update(format="other"), "format"),
+        (lambda d: d["trajectory"].pop("rd"), "rd"),
+        (lambda d: d["trajectory"].update(r=[[0, 0, 0]]), "shape"),
+    ],
+)
+def test_malformed_plan_file(plan, tmp_path, mutate, message):
+    data = plan.to_dict()
+    mutate(data)
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(PlanFileError, match=message):
+        CentroidalPlan.load(path)
+    path.write_text("{not json")
+    with pytest.raises(PlanFileError, match="JSON"):
+        CentroidalPlan.load(path)
+
+
+def test_tilted_contacts_plan_is_consistent(talos):
+    schedule = tilted_schedule(talos, mu=0.6)
+    planner = CwcPlanner(schedule, talos.mass, nominal_com_height=talos.nominal_com_height)
+    plan = planner.plan(BoundaryConditions(initial_com=talos.nominal_com))
+    assert np.all(plan.integration_residuals() <= 1e-8)
+    for i in range(plan.n_knots):
+        cone = planner.cones[plan.phase[i]]
+        assert cone.margin(plan.wrench[i], plan.disturbance_points[i]) == pytest.approx(
+            plan.margin[i], rel=1e-6, abs=1e-6
+        )
+    assert plan.margin.min() > 0
+
+
+def test_low_friction_on_tilt_is_infeasible_and_names_the_phase(talos):
+    schedule = tilted_schedule(talos, mu=0.05)
+    planner = CwcPlanner(schedule, talos.mass, nominal_com_height=talos.nominal_com_height)
+    with pytest.raises(PlanningError, match="phase") as info:
+        planner.plan(BoundaryConditions(initial_com=talos.nominal_com))
+    assert info.value.phase is not None and info.value.phase >= 1
+    assert "friction" in str(info.value)
+
+
+def test_region_excluding_stance_is_infeasible(talos, walk):
+    planner, boundary = walk
+    regions = paper_box_regions(planner.schedule, talos.nominal_com_height)
+    bad = 3
+    center = planner.schedule.phases[bad].support_center + [0.0, 0.6, 0.88]
+    regions[bad] = ComPolytope.box(center, [0.1, 0.1, 0.1])
+    other = CwcPlanner(planner.schedule, talos.mass, regions=regions)
+    with pytest.raises(PlanningError, match="phase 3") as info:
+        other.plan(boundary)
+    assert info.value.phase == bad
+
+
+def test_timing_too_short_is_reported(talos):
+    left, right, steps = flat_walk_footsteps(talos, 2, 0.2)
+    # The CoM must reach a region far to the side within one 50 ms knot.
+    timing = GaitTiming(
+        dt=0.05,
+        initial_double_support=0.05,
+        single_support=0.1,
+        double_support=0.05,
+        final_double_support=0.1,
+    )
+    schedule = ContactSchedule.from_footsteps(left, right, steps, timing)
+    regions = paper_box_regions(schedule, talos.nominal_com_height)
+    regions[1] = ComPolytope.box(
+        schedule.phases[1].support_center + [0, 0, 0.877], [0.05, 0.05, 0.05]
+    )
+    planner = CwcPlanner(schedule, talos.mass, regions=regions)
+    boundary = BoundaryConditions(initial_com=talos.nominal_com)
+    with pytest.raises(PlanningError, match="knot") as info:
+        planner.plan(boundary)
+    assert info.value.knot is not None
+    relaxed = planner.plan(boundary, relax=True)
+    assert relaxed.extra["violations"]
+    assert relaxed.extra["violations"][0]["knot"] == info.value.knot
+
+
+def test_bad_weights_raise():
+    from wholebody_cwc import InvalidInputError
+
+    with pytest.raises(InvalidInputError, match="margin"):
+        CwcWeights(margin=-1.0)
+    with pytest.raises(InvalidInputError, match="com_acceleration"):
+        CwcWeights(com_acceleration=float("nan"))

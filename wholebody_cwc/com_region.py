@@ -1,0 +1,136 @@
+"""CoM admissible regions per knot: polytopes ``{r | A r <= b}`` with their vertices (eq. 14).
+
+A region is pluggable: anything that gives, for every phase of a schedule, a :class:`ComPolytope`.
+The paper's experiments use an axis-aligned box (Sec. IV-A); :func:`paper_box_regions` builds it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .contact_schedule import ContactSchedule
+from .exceptions import GeometryError, InvalidInputError
+
+#: The paper's box (Sec. IV-A): 0.3 x 0.3 x 0.1 m, centred 0.8 m above the middle of the feet.
+PAPER_BOX_SIZE = np.array([0.3, 0.3, 0.1])
+PAPER_BOX_HEIGHT = 0.8
+
+
+@dataclass(frozen=True)
+class ComPolytope:
+    """A convex polytope of CoM positions, in both representations.
+
+    Attributes:
+        A: (n_r, 3) facet normals.
+        b: (n_r,) offsets [m]: the region is ``A r <= b``.
+        vertices: (n_v, 3) vertices [m] (used by the literal form of eq. 18).
+        box_center: Centre [m] when the region is an axis-aligned box, else None.
+        box_half_sizes: Half sizes [m] when the region is an axis-aligned box, else None.
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+    vertices: np.ndarray
+    box_center: np.ndarray | None = None
+    box_half_sizes: np.ndarray | None = None
+
+    @classmethod
+    def box(cls, center, size) -> ComPolytope:
+        """Axis-aligned box of full ``size`` (3,) [m] centred at ``center`` (3,) [m]."""
+        center = np.asarray(center, float)
+        half = 0.5 * np.asarray(size, float)
+        if center.shape != (3,) or half.shape != (3,) or not np.all(np.isfinite(center)):
+            raise InvalidInputError(f"box center {center} / size {size}: expected finite (3,).")
+        if np.any(half <= 0):
+            raise GeometryError(f"box size {np.asarray(size).tolist()} m; expected all > 0.")
+        a = np.vstack([np.eye(3), -np.eye(3)])
+        b = np.concatenate([center + half, half - center])
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        return cls(a, b, center + signs * half, center, half)
+
+    @classmethod
+    def from_halfspaces(cls, a, b) -> ComPolytope:
+        """Polytope ``{r | a r <= b}``; vertices by cdd (H → V).
+
+        Raises:
+            GeometryError: the polytope is empty or unbounded.
+        """
+        import cdd
+
+        a = np.asarray(a, float)
+        b = np.asarray(b, float)
+        matrix = cdd.matrix_from_array(
+            np.hstack([b[:, None], -a]).tolist(), rep_type=cdd.RepType.INEQUALITY
+        )
+        generators = np.array(cdd.copy_generators(cdd.polyhedron_from_matrix(matrix)).array)
+        if generators.size == 0:
+            raise GeometryError("the CoM region {r | A r <= b} is empty.")
+        if np.any(np.abs(generators[:, 0]) < 0.5):
+            raise GeometryError("the CoM region {r | A r <= b} is unbounded (it has rays).")
+        return cls(a, b, generators[:, 1:] / generators[:, :1])
+
+    def contains(self, point, tolerance: float = 1e-9) -> bool:
+        """Whether ``point`` (3,) [m] satisfies ``A r <= b + tolerance``."""
+        return bool(np.all(self.A @ np.asarray(point, float) <= self.b + tolerance))
+
+    @property
+    def is_box(self) -> bool:
+        """Whether the polytope is an axis-aligned box (enables the reduced form of eq. 18)."""
+        return self.box_center is not None
+
+    def to_dict(self) -> dict:
+        """Plan-file form ``{A, b, vertices}`` (plus ``box_center``/``box_half_sizes`` if a box)."""
+        out = {"A": self.A.tolist(), "b": self.b.tolist(), "vertices": self.vertices.tolist()}
+        if self.is_box:
+            out["box_center"] = self.box_center.tolist()
+            out["box_half_sizes"] = self.box_half_sizes.tolist()
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict) -> ComPolytope:
+        """Inverse of :meth:`to_dict`."""
+        box_center = data.get("box_center")
+        half = data.get("box_half_sizes")
+        return cls(
+            np.array(data["A"], float),
+            np.array(data["b"], float),
+            np.array(data["vertices"], float),
+            None if box_center is None else np.array(box_center, float),
+            None if half is None else np.array(half, float),
+        )
+
+
+def paper_box_regions(
+    schedule: ContactSchedule,
+    nominal_com_height: float | None = None,
+    size=None,
+    height: float | None = None,
+) -> list[ComPolytope]:
+    """The paper's CoM box per phase (Sec. IV-A), scaled to the robot.
+
+    The paper (Atlas) centres a 0.3 x 0.3 x 0.1 m box 0.8 m above the middle of the stance soles.
+    For another robot we scale the whole box by ``s = nominal_com_height / 0.8``: it is centred at
+    the robot's nominal CoM height above the middle of the stance soles (the mean of their
+    centres) and measures ``s * (0.3, 0.3, 0.1)`` m (Talos, h = 0.877 m: 0.329 x 0.329 x 0.110 m).
+
+    Args:
+        schedule: The contact schedule.
+        nominal_com_height: Robot CoM height above its soles in the nominal posture [m]; None keeps
+            the paper's numbers unscaled.
+        size: Override the full box size (3,) [m].
+        height: Override the centre height above the soles [m].
+
+    Returns:
+        One :class:`ComPolytope` per phase.
+    """
+    scale = 1.0 if nominal_com_height is None else nominal_com_height / PAPER_BOX_HEIGHT
+    if not np.isfinite(scale) or scale <= 0:
+        raise InvalidInputError(f"nominal_com_height = {nominal_com_height} m; expected > 0.")
+    size = PAPER_BOX_SIZE * scale if size is None else np.asarray(size, float)
+    height = PAPER_BOX_HEIGHT * scale if height is None else float(height)
+    return [
+        ComPolytope.box(phase.support_center + [0.0, 0.0, height], size)
+        for phase in schedule.phases
+    ]

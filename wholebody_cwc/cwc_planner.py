@@ -1,0 +1,415 @@
+"""The CWC planner (Sec. III): schedule + robot → one convex QP → :class:`CentroidalPlan`."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .centroidal_plan import CentroidalPlan
+from .com_region import ComPolytope, paper_box_regions
+from .contact_schedule import ContactSchedule
+from .cwc_problem import BoundaryConditions, CwcProblem
+from .exceptions import InvalidInputError, PlanningError
+from .qp_solvers import QpBackend, get_backend
+from .spatial import GRAVITY
+from .weights import CwcWeights
+from .wrench_cone import ContactWrenchCone, WrenchConeCache
+
+#: Default QP backend: the fastest one that meets the accuracy bar (docs/solvers.md).
+DEFAULT_SOLVER = "piqp"
+
+
+@dataclass
+class Violation:
+    """A constraint a relaxed plan violates at one knot.
+
+    Attributes:
+        knot: Knot index.
+        phase: Phase index.
+        kind: ``"margin"`` (wrench outside the CWC by ``amount`` [wrench norm]) or
+            ``"com_region"`` (CoM outside its region by ``amount`` [m]).
+        amount: Size of the violation.
+    """
+
+    knot: int
+    phase: int
+    kind: str
+    amount: float
+
+
+class CwcPlanner:
+    """Plans CoM and angular momentum maximizing the CWC margin (eqs. 10, 11, 14, 18, 23).
+
+    The QP structure is built once per planner (:attr:`problem`); :meth:`plan` with other boundary
+    conditions or weights only updates vectors.
+
+    Args:
+        schedule: Contact phases and knots.
+        mass: Robot mass m [kg].
+        robot: Robot name recorded in the plan.
+        regions: CoM region per phase (list of :class:`ComPolytope`), or ``"paper-box"``.
+        nominal_com_height: Robot CoM height above the soles [m], to scale the paper's box.
+        disturbance_norm: Q_w (6, 6); identity by default (Sec. IV-A).
+        disturbance_points: p_w per knot (N, 3) [m]; default: the middle of the stance soles.
+        n_edges: Friction-pyramid edges per contact point (Fig. 2: 4).
+        pyramid: ``"inner"`` (inside the Coulomb cone, default) or ``"outer"``.
+        momentum_bound: ``"auto"``, ``"box"`` (exact reduction) or ``"vertices"`` (eq. 18).
+        margin_lower_bound: ε_min [wrench norm]; 0 enforces the CWC criterion (eq. 4).
+        gravity: g [m/s^2].
+        cache: A :class:`WrenchConeCache` to share cones between planners.
+    """
+
+    def __init__(
+        self,
+        schedule: ContactSchedule,
+        mass: float,
+        robot: str = "robot",
+        regions: str | Sequence[ComPolytope] = "paper-box",
+        nominal_com_height: float | None = None,
+        disturbance_norm: np.ndarray | None = None,
+        disturbance_points: np.ndarray | None = None,
+        n_edges: int = 4,
+        pyramid: str = "inner",
+        momentum_bound: str = "auto",
+        margin_lower_bound: float = 0.0,
+        gravity: np.ndarray = GRAVITY,
+        cache: WrenchConeCache | None = None,
+    ):
+        """Compute the cones and regions of every phase (see the class docstring)."""
+        start = time.perf_counter()
+        self.schedule = schedule
+        self.mass = float(mass)
+        self.robot = robot
+        self.gravity = np.asarray(gravity, float)
+        if isinstance(regions, str):
+            if regions != "paper-box":
+                raise InvalidInputError(
+                    f"regions = {regions!r}; expected 'paper-box' or a list of ComPolytope "
+                    "(one per phase)."
+                )
+            regions = paper_box_regions(schedule, nominal_com_height)
+        self.regions = list(regions)
+        if len(self.regions) != len(schedule.phases):
+            raise InvalidInputError(
+                f"{len(self.regions)} CoM regions for {len(schedule.phases)} phases; give one per "
+                "phase."
+            )
+        self.cache = cache or WrenchConeCache(n_edges, pyramid)
+        if (self.cache.n_edges, self.cache.pyramid) != (n_edges, pyramid):
+            raise InvalidInputError("the cone cache was built for other n_edges / pyramid.")
+        self.cones: list[ContactWrenchCone] = [
+            self.cache.get(list(phase.contacts)) for phase in schedule.phases
+        ]
+        self.disturbance_norm = (
+            np.eye(6) if disturbance_norm is None else np.asarray(disturbance_norm, float)
+        )
+        if disturbance_points is None:
+            centers = np.array([phase.support_center for phase in schedule.phases])
+            disturbance_points = centers[schedule.phase_of_knot]
+        self.disturbance_points = np.asarray(disturbance_points, float)
+        self.momentum_bound = momentum_bound
+        self.margin_lower_bound = float(margin_lower_bound)
+        self.n_edges, self.pyramid = n_edges, pyramid
+        self.cone_time_s = time.perf_counter() - start
+        self._problems: dict[tuple, CwcProblem] = {}
+        self.build_time_s = 0.0
+
+    # ------------------------------------------------------------------ defaults
+    def default_boundary(self, initial_com=None) -> BoundaryConditions:
+        """At rest at ``initial_com`` (default: the centre of the first knot's region)."""
+        if initial_com is None:
+            region = self.regions[self.schedule.phase_of_knot[0]]
+            initial_com = region.vertices.mean(axis=0)
+        return BoundaryConditions(initial_com=np.asarray(initial_com, float))
+
+    def problem(
+        self, boundary: BoundaryConditions, weights: CwcWeights, relax: bool = False
+    ) -> CwcProblem:
+        """The QP builder for this planner (cached by structure; data updated in place)."""
+        key = (relax, tuple(sorted(name for name, _, _ in boundary.pinned())))
+        problem = self._problems.get(key)
+        if problem is None:
+            start = time.perf_counter()
+            problem = CwcProblem(
+                self.schedule,
+                self.mass,
+                self.cones,
+                self.regions,
+                self.disturbance_points,
+                self.disturbance_norm,
+                boundary,
+                weights,
+                self.momentum_bound,
+                self.margin_lower_bound,
+                self.gravity,
+                relax,
+            )
+            self.build_time_s = time.perf_counter() - start
+            self._problems[key] = problem
+        else:
+            problem.update(boundary=boundary, weights=weights)
+        return problem
+
+    # ------------------------------------------------------------------ planning
+    def plan(
+        self,
+        boundary: BoundaryConditions | None = None,
+        weights: CwcWeights | None = None,
+        solver: str | QpBackend = DEFAULT_SOLVER,
+        relax: bool = False,
+        initial_guess: np.ndarray | None = None,
+    ) -> CentroidalPlan:
+        """Solve the CWC program.
+
+        Args:
+            boundary: Boundary conditions (default: :meth:`default_boundary`).
+            weights: Objective weights (eq. 23).
+            solver: Backend name (``"piqp"``, ``"proxsuite"``, ``"clarabel"``) or instance.
+            relax: Return the least-violating plan instead of raising when infeasible; its
+                violations are in ``plan.extra["violations"]``.
+            initial_guess: Warm start for backends that use one.
+
+        Returns:
+            The :class:`CentroidalPlan`.
+
+        Raises:
+            PlanningError: the schedule is infeasible (names the first phase and knot and the
+                likely cause), or the solver failed.
+        """
+        boundary = boundary or self.default_boundary()
+        weights = weights or CwcWeights()
+        backend = get_backend(solver)
+        if not relax:
+            self._precheck(boundary)
+        start = time.perf_counter()
+        problem = self.problem(boundary, weights, relax)
+        build_time = time.perf_counter() - start
+        qp = problem.qp()
+        solution = backend.solve(qp, initial_guess)
+        if not solution.found:
+            if solution.status == "infeasible" and not relax:
+                raise self._diagnose(boundary, weights, backend, solution.raw_status)
+            raise PlanningError(
+                f"solver {backend.name} did not return a solution (status {solution.raw_status} "
+                f"after {solution.iterations} iterations, {solution.solve_time_s:.2f} s). Try "
+                "solver='piqp' or 'clarabel', or check the schedule with relax=True."
+            )
+        plan = self._make_plan(problem, solution, build_time)
+        if relax:
+            plan.extra["violations"] = [vars(v) for v in self._violations(problem, solution.x)]
+        return plan
+
+    def _make_plan(self, problem: CwcProblem, solution, build_time: float) -> CentroidalPlan:
+        values = problem.unpack(solution.x)
+        equality, inequality, bound = problem.qp().residuals(solution.x)
+        phases = []
+        for phase in self.schedule.phases:
+            contacts = []
+            for foot, contact in zip(phase.feet, phase.contacts, strict=True):
+                contacts.append(
+                    {
+                        "name": contact.name,
+                        "foot": foot,
+                        "points": contact.points.tolist(),
+                        "normal": contact.normal.tolist(),
+                        "mu": contact.mu,
+                        "edges": contact.friction_cone_edges(self.n_edges, self.pyramid).tolist(),
+                        "position": contact.position.tolist(),
+                        "rotation": contact.rotation.tolist(),
+                        "vertices": contact.vertices.tolist(),
+                    }
+                )
+            phases.append(
+                {"contacts": contacts, "start": phase.start, "end": phase.end, "kind": phase.kind}
+            )
+        return CentroidalPlan(
+            planner="cwc",
+            robot=self.robot,
+            mass=self.mass,
+            gravity=self.gravity,
+            t=self.schedule.t.copy(),
+            phase=self.schedule.phase_of_knot.copy(),
+            phases=phases,
+            r=values["r"],
+            rd=values["rd"],
+            rdd=values["rdd"],
+            k_O=values["k_O"],
+            k_O_dot=values["k_O_dot"],
+            margin=values["margin"],
+            s=values["s"],
+            com_region={"kind": "polytope", "per_phase": [r.to_dict() for r in self.regions]},
+            weights=problem.weights.to_dict(),
+            disturbance_points=self.disturbance_points.copy(),
+            disturbance_norm=self.disturbance_norm.copy(),
+            boundary=problem.boundary.to_dict(),
+            solver={
+                "name": solution.solver,
+                "status": solution.status,
+                "raw_status": solution.raw_status,
+                "iterations": solution.iterations,
+                "build_time_s": build_time,
+                "cone_time_s": self.cone_time_s,
+                "solve_time_s": solution.solve_time_s,
+                "n_variables": problem.n_variables,
+                "n_paper_variables": problem.n_paper_variables,
+                "n_auxiliary_variables": problem.n_auxiliary_variables,
+                "n_constraints": problem.qp().n_constraints,
+                "rows": problem.row_counts,
+                "objective": problem.qp().objective(solution.x),
+                "residuals": {"equality": equality, "inequality": inequality, "bounds": bound},
+            },
+            extra={
+                "margin_lower_bound": self.margin_lower_bound,
+                "momentum_bound": "box-reduced" if problem.reduced else "vertices",
+                "friction_pyramid": {"n_edges": self.n_edges, "kind": self.pyramid},
+                "integration": "eq. 11: backward Euler on rdd and k_O_dot, midpoint on rd",
+                "relaxed": problem.relax,
+            },
+        )
+
+    # ------------------------------------------------------------------ diagnosis
+    def _precheck(self, boundary: BoundaryConditions) -> None:
+        """Cheap per-phase checks that name the phase before any QP is solved."""
+        schedule = self.schedule
+        first = self.regions[schedule.phase_of_knot[0]]
+        if not first.contains(boundary.initial_com, 1e-9):
+            raise PlanningError(
+                f"the initial CoM {np.round(boundary.initial_com, 4).tolist()} m is outside the "
+                f"CoM region of phase 0 ({schedule.phases[0].describe()}); start inside it.",
+                phase=0,
+                knot=0,
+                cause="initial CoM outside its region",
+            )
+        if boundary.final_com is not None:
+            last = schedule.phase_of_knot[-1]
+            if not self.regions[last].contains(boundary.final_com, 1e-9):
+                raise PlanningError(
+                    f"the final CoM {boundary.final_com.tolist()} m is outside the CoM region of "
+                    f"the last phase {last}.",
+                    phase=int(last),
+                    knot=schedule.n_knots - 1,
+                    cause="final CoM outside its region",
+                )
+        for k, phase in enumerate(schedule.phases):
+            best = self._static_margin(k)
+            if best < self.margin_lower_bound:
+                knot = int(schedule.knots_of_phase(k)[0]) if len(schedule.knots_of_phase(k)) else -1
+                raise PlanningError(
+                    f"phase {k} ({phase.describe()}), first knot {knot}: no CoM position in the "
+                    f"phase's CoM region lets the contacts hold the robot's weight even at rest "
+                    f"(best static CWC margin {best:.3g} < {self.margin_lower_bound}). Likely "
+                    f"cause: {self._static_cause(k)}.",
+                    phase=k,
+                    knot=knot,
+                    cause=self._static_cause(k),
+                )
+
+    def _static_margin(self, phase_index: int) -> float:
+        """Max over r in the region of the margin of the static wrench [-m g; -r × m g] (an LP)."""
+        from scipy.optimize import linprog
+
+        region = self.regions[phase_index]
+        cone = self.cones[phase_index]
+        knots = self.schedule.knots_of_phase(phase_index)
+        point = (
+            self.disturbance_points[knots[0]]
+            if len(knots)
+            else self.schedule.phases[phase_index].support_center
+        )
+        abar = cone.margin_vectors(point, self.disturbance_norm)
+        weight = self.mass * self.gravity
+        # ε <= ā_f.(-m g) + ā_τ.(-r × m g) = ā_f.(-m g) + (skew(m g) ā_τ)... use (m g) × r
+        # ā_τ.((m g) × r) = r.(ā_τ × m g)
+        coefficient_r = np.cross(abar[:, 3:], weight)
+        constant = -abar[:, :3] @ weight
+        n_f = len(abar)
+        a_ub = np.vstack(
+            [
+                np.hstack([-coefficient_r, np.ones((n_f, 1))]),
+                np.hstack([region.A, np.zeros((len(region.b), 1))]),
+            ]
+        )
+        b_ub = np.concatenate([constant, region.b])
+        result = linprog(
+            [0, 0, 0, -1], A_ub=a_ub, b_ub=b_ub, bounds=[(None, None)] * 4, method="highs"
+        )
+        if result.status == 2:  # region empty
+            return -np.inf
+        return float(-result.fun) if result.status == 0 else np.inf
+
+    def _static_cause(self, phase_index: int) -> str:
+        from scipy.optimize import linprog
+
+        region = self.regions[phase_index]
+        probe = linprog(
+            np.zeros(3), A_ub=region.A, b_ub=region.b, bounds=[(None, None)] * 3, method="highs"
+        )
+        if probe.status == 2:
+            return "the CoM region of this phase is empty"
+        phase = self.schedule.phases[phase_index]
+        if any(
+            contact.mu < np.tan(np.arccos(min(1.0, contact.normal[2])))
+            for contact in phase.contacts
+        ):
+            return (
+                "friction too low: a contact is steeper than its friction cone "
+                "(mu < tan(tilt)); raise mu or reduce the tilt"
+            )
+        return (
+            "CoM region too small for the stance or friction too low: the region does "
+            "not reach above the support area; enlarge or move the region"
+        )
+
+    def _diagnose(self, boundary, weights, backend, raw_status) -> PlanningError:
+        """Locate the first infeasible knot by solving the relaxed problem."""
+        problem = self.problem(boundary, weights, relax=True)
+        solution = backend.solve(problem.qp())
+        if not solution.found and backend.name != "piqp":
+            solution = get_backend("piqp").solve(problem.qp())
+        if not solution.found:
+            return PlanningError(
+                f"the planning problem is infeasible (solver {backend.name}: {raw_status}) and "
+                "the relaxed problem could not be solved either; check the boundary conditions.",
+                cause="unknown",
+            )
+        violations = self._violations(problem, solution.x)
+        if not violations:
+            return PlanningError(
+                f"solver {backend.name} reported {raw_status}, but the relaxed problem has no "
+                "violation: the solver is probably wrong; try solver='piqp' or 'clarabel'.",
+                cause="solver",
+            )
+        first = violations[0]
+        phase = self.schedule.phases[first.phase]
+        cause = (
+            "timing too short: the CoM cannot reach the next phase's region in time"
+            if first.kind == "com_region"
+            else "timing too short or friction too low: the wrench needed to move between the "
+            "phases leaves the contact wrench cone"
+        )
+        return PlanningError(
+            f"infeasible schedule: knot {first.knot} in phase {first.phase} "
+            f"({phase.describe()}) violates its {first.kind.replace('_', ' ')} constraint by "
+            f"{first.amount:.3g} in the least-violating plan ({len(violations)} knots violate). "
+            f"Likely cause: {cause}. Solver status: {raw_status}.",
+            phase=first.phase,
+            knot=first.knot,
+            cause=cause,
+        )
+
+    def _violations(self, problem: CwcProblem, x: np.ndarray) -> list[Violation]:
+        values = problem.unpack(x)
+        out = []
+        phase = self.schedule.phase_of_knot
+        for kind, key, tol in (
+            ("margin", "margin_slack", 1e-5),
+            ("com_region", "region_slack", 1e-7),
+        ):
+            if key not in values:
+                continue
+            for knot in np.flatnonzero(values[key] > tol):
+                out.append(Violation(int(knot), int(phase[knot]), kind, float(values[key][knot])))
+        return sorted(out, key=lambda v: (v.knot, v.kind))

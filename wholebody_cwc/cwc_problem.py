@@ -1,0 +1,549 @@
+"""The paper's convex program (Sec. III) assembled as one sparse QP, vectorized.
+
+Decision variables at every knot i (17 a knot, as the paper counts them)::
+
+    r[i] (3) [m], ṙ[i] (3) [m/s], r̈[i] (3) [m/s^2], k_O[i] (3) [kg m^2/s],
+    k̇_O[i] (3) [N m], ε[i] (1) [wrench norm], s[i] (1) [kg m^2/s]
+
+plus, with the exact box reduction of eq. 18 (axis-aligned box regions), 6 auxiliary variables a
+knot ``u[i] >= |ṙ_y ± ṙ_z|, |ṙ_z ± ṙ_x|, |ṙ_x ± ṙ_y|`` [m/s].
+
+Constraints:
+
+* time integration, eq. 11 (backward Euler on r̈ and k̇_O, midpoint on ṙ), 9 rows an interval;
+* CWC margin, eq. 10, one row per facet of the knot's cone;
+* the CoM region, eq. 14;
+* the |k_G|_1 bound, eq. 18: literal (8 sign vectors x n_v vertices) or, for a box, the exact
+  reduction with 12 + 8 rows (see :meth:`CwcProblem._momentum_rows_box`);
+* the CWC criterion, eq. 4, as ``ε[i] >= margin_lower_bound`` (default 0): without it a negative
+  margin (a wrench outside the cone: sliding or tipping) would be allowed;
+* boundary conditions (see :class:`BoundaryConditions`).
+
+Objective, eq. 23: ``Σ_i -c_ε ε[i] + c_s s[i] + c_r̈ |r̈[i]|²``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from .com_region import ComPolytope
+from .contact_schedule import ContactSchedule
+from .exceptions import InvalidInputError
+from .qp_solvers import QpProblem
+from .spatial import GRAVITY, skew
+from .weights import CwcWeights
+from .wrench_cone import ContactWrenchCone
+
+#: Offsets of the paper's 17 variables inside a knot block.
+R, RD, RDD, K, KD, EPS, S = 0, 3, 6, 9, 12, 15, 16
+PAPER_VARIABLES_PER_KNOT = 17
+#: The 8 sign vectors α of eq. 13.
+SIGNS = np.array([[a, b, c] for a in (1, -1) for b in (1, -1) for c in (1, -1)], dtype=float)
+
+
+@dataclass(frozen=True)
+class BoundaryConditions:
+    """Initial and final conditions of the plan (SI units, world frame).
+
+    Eq. 11 leaves r̈[0] and k̇_O[0] in no integration constraint: left free, the optimizer spends
+    them on a huge acceleration that inflates ε[0]. They are pinned by default (start at rest:
+    zero acceleration and zero rate of angular momentum). ``None`` leaves a quantity free.
+
+    Attributes:
+        initial_com: r[0] [m] (3,).
+        initial_com_velocity: ṙ[0] [m/s].
+        initial_com_acceleration: r̈[0] [m/s^2] or None (free).
+        initial_k_O: k_O[0] [kg m^2/s].
+        initial_k_O_dot: k̇_O[0] [N m] or None (free).
+        final_com_velocity: ṙ[N-1] [m/s] (end at rest).
+        final_k_O: k_O[N-1] [kg m^2/s] (end at rest).
+        final_com: r[N-1] [m] or None (free).
+    """
+
+    initial_com: np.ndarray
+    initial_com_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    initial_com_acceleration: np.ndarray | None = field(default_factory=lambda: np.zeros(3))
+    initial_k_O: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    initial_k_O_dot: np.ndarray | None = field(default_factory=lambda: np.zeros(3))
+    final_com_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    final_k_O: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    final_com: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        """Convert to float arrays and check shapes and finiteness."""
+        for name in (
+            "initial_com",
+            "initial_com_velocity",
+            "initial_com_acceleration",
+            "initial_k_O",
+            "initial_k_O_dot",
+            "final_com_velocity",
+            "final_k_O",
+            "final_com",
+        ):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            array = np.asarray(value, dtype=float)
+            if array.shape != (3,) or not np.all(np.isfinite(array)):
+                raise InvalidInputError(
+                    f"BoundaryConditions.{name} = {np.asarray(value).tolist()}; expected 3 finite "
+                    "numbers (SI units)."
+                )
+            object.__setattr__(self, name, array)
+
+    def pinned(self) -> list[tuple[str, int, np.ndarray]]:
+        """``(name, (knot: 0 or -1) and offset, value)`` of every pinned quantity."""
+        out = [
+            ("initial_com", 0, R),
+            ("initial_com_velocity", 0, RD),
+            ("initial_com_acceleration", 0, RDD),
+            ("initial_k_O", 0, K),
+            ("initial_k_O_dot", 0, KD),
+            ("final_com_velocity", -1, RD),
+            ("final_k_O", -1, K),
+            ("final_com", -1, R),
+        ]
+        return [
+            (name, knot, offset) for name, knot, offset in out if getattr(self, name) is not None
+        ]
+
+    def to_dict(self) -> dict:
+        """Plan-file form (``None`` → ``null``: left free)."""
+        names = (
+            "initial_com",
+            "initial_com_velocity",
+            "initial_com_acceleration",
+            "initial_k_O",
+            "initial_k_O_dot",
+            "final_com_velocity",
+            "final_k_O",
+            "final_com",
+        )
+        return {
+            name: None if getattr(self, name) is None else getattr(self, name).tolist()
+            for name in names
+        }
+
+
+class CwcProblem:
+    """Assembles the CWC planning QP once; data (boundary, weights) can change without rebuild.
+
+    Args:
+        schedule: Knots and phases.
+        mass: Robot mass m [kg].
+        cones: One :class:`ContactWrenchCone` per phase.
+        regions: One :class:`ComPolytope` per phase.
+        disturbance_points: p_w per knot [m] (N, 3).
+        disturbance_norm: Q_w (6, 6).
+        boundary: Boundary conditions.
+        weights: Objective weights (eq. 23).
+        momentum_bound: ``"auto"`` (box reduction when every region is a box), ``"box"`` or
+            ``"vertices"`` (literal eq. 18).
+        margin_lower_bound: ε_min: every knot must have ``ε >= ε_min`` (eq. 4 when 0).
+        gravity: g [m/s^2] (3,).
+        relax: Soften the margin lower bound and the CoM region with penalized slacks (one
+            ``σ_ε[i] >= 0`` [wrench norm] and one ``σ_r[i] >= 0`` [m] a knot).
+        relax_penalty: Penalty on the slacks [1/N and 1/m], large.
+    """
+
+    def __init__(
+        self,
+        schedule: ContactSchedule,
+        mass: float,
+        cones: Sequence[ContactWrenchCone],
+        regions: Sequence[ComPolytope],
+        disturbance_points: np.ndarray,
+        disturbance_norm: np.ndarray,
+        boundary: BoundaryConditions,
+        weights: CwcWeights,
+        momentum_bound: str = "auto",
+        margin_lower_bound: float = 0.0,
+        gravity: np.ndarray = GRAVITY,
+        relax: bool = False,
+        relax_penalty: float = 1e4,
+    ):
+        """Assemble the sparse matrices (see the class docstring for the arguments)."""
+        n = schedule.n_knots
+        if len(cones) != len(schedule.phases) or len(regions) != len(schedule.phases):
+            raise InvalidInputError(
+                f"{len(cones)} cones and {len(regions)} regions for {len(schedule.phases)} "
+                "phases; expected one of each per phase."
+            )
+        points = np.asarray(disturbance_points, float)
+        if points.shape != (n, 3) or not np.all(np.isfinite(points)):
+            raise InvalidInputError(
+                f"disturbance points have shape {points.shape}; expected ({n}, 3)."
+            )
+        if not np.isfinite(mass) or mass <= 0:
+            raise InvalidInputError(f"mass = {mass} kg; expected > 0.")
+        if momentum_bound not in ("auto", "box", "vertices"):
+            raise InvalidInputError(
+                f"momentum_bound = {momentum_bound!r}; expected 'auto', 'box' or 'vertices'."
+            )
+        all_boxes = all(region.is_box for region in regions)
+        if momentum_bound == "box" and not all_boxes:
+            raise InvalidInputError("momentum_bound='box' needs axis-aligned box CoM regions.")
+        self.reduced = all_boxes if momentum_bound == "auto" else momentum_bound == "box"
+        self.schedule = schedule
+        self.mass = float(mass)
+        self.gravity = np.asarray(gravity, float)
+        self.cones = list(cones)
+        self.regions = list(regions)
+        self.disturbance_points = points
+        self.disturbance_norm = np.asarray(disturbance_norm, float)
+        self.margin_lower_bound = float(margin_lower_bound)
+        self.relax = relax
+        self.relax_penalty = relax_penalty
+        self.block = PAPER_VARIABLES_PER_KNOT + (6 if self.reduced else 0) + (2 if relax else 0)
+        self.n_knots = n
+        self.n_variables = n * self.block
+        self._eps_slack = PAPER_VARIABLES_PER_KNOT + (6 if self.reduced else 0)
+        self._region_slack = self._eps_slack + 1
+        self._build_structure()
+        self.update(boundary=boundary, weights=weights)
+
+    # ------------------------------------------------------------------ indices
+    def index(self, offset: int, knots=None) -> np.ndarray:
+        """Variable indices of ``offset`` (e.g. ``EPS``) at ``knots`` (all by default)."""
+        knots = np.arange(self.n_knots) if knots is None else np.asarray(knots)
+        return knots * self.block + offset
+
+    def indices3(self, offset: int) -> np.ndarray:
+        """(N, 3) indices of a 3-vector variable (``R``, ``RD``, ``RDD``, ``K``, ``KD``)."""
+        return self.index(offset)[:, None] + np.arange(3)
+
+    @property
+    def n_paper_variables(self) -> int:
+        """The paper's variable count, 17 N."""
+        return PAPER_VARIABLES_PER_KNOT * self.n_knots
+
+    @property
+    def n_auxiliary_variables(self) -> int:
+        """Auxiliary variables of the exact reformulation (and relaxation slacks)."""
+        return self.n_variables - self.n_paper_variables
+
+    # ------------------------------------------------------------------ assembly
+    def _build_structure(self) -> None:
+        equality = self._integration_rows()
+        boundary_rows = []
+        # boundary rows: value filled by update()
+        self._boundary_slices = []
+        row = equality.shape[0]
+        entries = []
+        for name, knot, offset in self._boundary_template():
+            idx = self.index(offset, [knot % self.n_knots])[0] + np.arange(3)
+            entries.append(idx)
+            self._boundary_slices.append((name, slice(row, row + 3)))
+            row += 3
+        if entries:
+            cols = np.concatenate(entries)
+            boundary_rows = sp.csc_matrix(
+                (np.ones(len(cols)), (np.arange(len(cols)), cols)), (len(cols), self.n_variables)
+            )
+            self.A = sp.vstack([equality, boundary_rows]).tocsc()
+        else:
+            self.A = equality.tocsc()
+        self.b = np.zeros(self.A.shape[0])
+
+        blocks = {
+            "margin": self._margin_rows(),
+            "com_region": self._region_rows(),
+            "momentum_bound": self._momentum_rows_box()
+            if self.reduced
+            else self._momentum_rows_vertices(),
+        }
+        if self.relax:
+            blocks["margin_floor"] = self._margin_floor_rows()
+        self.G = sp.vstack([blk[0] for blk in blocks.values()]).tocsc()
+        self.h = np.concatenate([blk[1] for blk in blocks.values()])
+        self.row_counts = {"integration": equality.shape[0], "boundary": row - equality.shape[0]}
+        self.row_counts.update({name: blk[0].shape[0] for name, blk in blocks.items()})
+        self.x_lb = np.full(self.n_variables, -np.inf)
+        self.x_ub = np.full(self.n_variables, np.inf)
+        if self.relax:
+            self.x_lb[self.index(self._eps_slack)] = 0.0
+            self.x_lb[self.index(self._region_slack)] = 0.0
+        else:
+            self.x_lb[self.index(EPS)] = self.margin_lower_bound
+        self._rdd = self.indices3(RDD).ravel()
+
+    def _boundary_template(self):
+        return [
+            ("initial_com", 0, R),
+            ("initial_com_velocity", 0, RD),
+            ("initial_com_acceleration", 0, RDD),
+            ("initial_k_O", 0, K),
+            ("initial_k_O_dot", 0, KD),
+            ("final_com_velocity", -1, RD),
+            ("final_k_O", -1, K),
+            ("final_com", -1, R),
+        ]
+
+    def _integration_rows(self) -> sp.csc_matrix:
+        """Eq. 11 for i = 0..N-2: 9 rows an interval, all equal to 0."""
+        n, dt = self.n_knots, self.schedule.dt
+        i = np.arange(n - 1)
+        rows, cols, vals = [], [], []
+
+        def add(row, col, val):
+            rows.append(row)
+            cols.append(col)
+            vals.append(np.broadcast_to(val, row.shape))
+
+        for axis in range(3):
+            base = 9 * i + axis
+            # ṙ[i+1] - ṙ[i] - r̈[i+1] dt[i] = 0
+            add(base, self.index(RD, i + 1) + axis, 1.0)
+            add(base, self.index(RD, i) + axis, -1.0)
+            add(base, self.index(RDD, i + 1) + axis, -dt)
+            # r[i+1] - r[i] - (ṙ[i] + ṙ[i+1]) dt[i] / 2 = 0
+            add(base + 3, self.index(R, i + 1) + axis, 1.0)
+            add(base + 3, self.index(R, i) + axis, -1.0)
+            add(base + 3, self.index(RD, i) + axis, -0.5 * dt)
+            add(base + 3, self.index(RD, i + 1) + axis, -0.5 * dt)
+            # k_O[i+1] - k_O[i] - k̇_O[i+1] dt[i] = 0
+            add(base + 6, self.index(K, i + 1) + axis, 1.0)
+            add(base + 6, self.index(K, i) + axis, -1.0)
+            add(base + 6, self.index(KD, i + 1) + axis, -dt)
+        return sp.csc_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+            (9 * (n - 1), self.n_variables),
+        )
+
+    def margin_vectors_per_row(self) -> tuple[np.ndarray, np.ndarray]:
+        """(knot of every margin row, ā of every row (rows, 6)), eq. 8, vectorized over rows."""
+        phase = self.schedule.phase_of_knot
+        facet_counts = np.array([cone.n_facets for cone in self.cones])
+        knots = np.repeat(np.arange(self.n_knots), facet_counts[phase])
+        # facet k of every row: concatenate each knot's phase facets
+        offsets = np.concatenate([[0], np.cumsum(facet_counts)])
+        all_facets = np.vstack([cone.facets for cone in self.cones])
+        start = offsets[phase[knots]]
+        local = np.arange(len(knots)) - np.repeat(
+            np.concatenate([[0], np.cumsum(facet_counts[phase])[:-1]]), facet_counts[phase]
+        )
+        a = all_facets[start + local]
+        # ā = -a / sqrt(a^T T Q^-1 T^T a), with T^T a = [a_f + a_τ × p ; a_τ] (eq. 6)
+        p = self.disturbance_points[knots]
+        transformed = np.hstack([a[:, :3] + np.cross(a[:, 3:], p), a[:, 3:]])
+        q_inverse = np.linalg.inv(self.disturbance_norm)
+        scale = np.sqrt(np.einsum("ri,ij,rj->r", transformed, q_inverse, transformed))
+        return knots, -a / scale[:, None]
+
+    def _margin_rows(self):
+        """Eq. 10: ``ε - ā_f.(m r̈) - ā_τ.(k̇_O + (m g) × ... r) <= -m ā_f.g`` per facet."""
+        knots, abar = self.margin_vectors_per_row()
+        self._margin_knots, self._margin_abar = knots, abar
+        m, weight = self.mass, self.mass * self.gravity
+        n_rows = len(knots)
+        row = np.arange(n_rows)
+        # wrench = [m r̈ - m g ; k̇_O - r × m g] and -r × (m g) = skew(m g) r, so the row is
+        # ε - m ā_f.r̈ - ā_τ.k̇_O - ā_τ.(skew(m g) r) <= -m ā_f.g, and
+        # -ā_τ.(skew(m g) r) = (skew(m g) ā_τ).r because skew(m g)^T = -skew(m g).
+        r_coefficient = abar[:, 3:] @ skew(weight).T
+        cols = [self.index(EPS, knots)[:, None]]
+        vals = [np.ones((n_rows, 1))]
+        cols.append(self.index(RDD, knots)[:, None] + np.arange(3))
+        vals.append(-m * abar[:, :3])
+        cols.append(self.index(KD, knots)[:, None] + np.arange(3))
+        vals.append(-abar[:, 3:])
+        cols.append(self.index(R, knots)[:, None] + np.arange(3))
+        vals.append(r_coefficient)
+        col = np.hstack(cols)
+        val = np.hstack(vals)
+        matrix = sp.csc_matrix(
+            (val.ravel(), (np.repeat(row, col.shape[1]), col.ravel())), (n_rows, self.n_variables)
+        )
+        rhs = -m * abar[:, :3] @ self.gravity
+        return matrix, rhs
+
+    def _margin_floor_rows(self):
+        """Relaxed eq. 4: ``-ε[i] - σ_ε[i] <= -ε_min`` (only with ``relax=True``)."""
+        n = self.n_knots
+        rows = np.repeat(np.arange(n), 2)
+        cols = np.stack([self.index(EPS), self.index(self._eps_slack)], axis=1).ravel()
+        matrix = sp.csc_matrix((-np.ones(2 * n), (rows, cols)), (n, self.n_variables))
+        return matrix, np.full(n, -self.margin_lower_bound)
+
+    def _region_rows(self):
+        """Eq. 14: ``A_r r[i] <= b_r`` for the region of every knot's phase."""
+        phase = self.schedule.phase_of_knot
+        counts = np.array([len(region.b) for region in self.regions])
+        knots = np.repeat(np.arange(self.n_knots), counts[phase])
+        a_all = np.vstack([region.A for region in self.regions])
+        b_all = np.concatenate([region.b for region in self.regions])
+        offsets = np.concatenate([[0], np.cumsum(counts)])
+        local = np.arange(len(knots)) - np.repeat(
+            np.concatenate([[0], np.cumsum(counts[phase])[:-1]]), counts[phase]
+        )
+        picked = offsets[phase[knots]] + local
+        a, b = a_all[picked], b_all[picked]
+        n_rows = len(knots)
+        col = self.index(R, knots)[:, None] + np.arange(3)
+        val = a
+        if self.relax:  # A r - σ_r ||A_row|| <= b
+            col = np.hstack([col, self.index(self._region_slack, knots)[:, None]])
+            val = np.hstack([val, -np.linalg.norm(a, axis=1, keepdims=True)])
+        matrix = sp.csc_matrix(
+            (val.ravel(), (np.repeat(np.arange(n_rows), col.shape[1]), col.ravel())),
+            (n_rows, self.n_variables),
+        )
+        self._region_knots = knots
+        return matrix, b
+
+    def _momentum_rows_vertices(self):
+        """Eq. 18 literally: ``α.k_O - m α.(v_j × ṙ) - s <= 0`` for 8 α and every vertex v_j."""
+        phase = self.schedule.phase_of_knot
+        counts = np.array([len(region.vertices) for region in self.regions]) * len(SIGNS)
+        knots = np.repeat(np.arange(self.n_knots), counts[phase])
+        per_phase = [np.repeat(region.vertices, len(SIGNS), axis=0) for region in self.regions]
+        signs_phase = [np.tile(SIGNS, (len(region.vertices), 1)) for region in self.regions]
+        offsets = np.concatenate([[0], np.cumsum(counts)])
+        local = np.arange(len(knots)) - np.repeat(
+            np.concatenate([[0], np.cumsum(counts[phase])[:-1]]), counts[phase]
+        )
+        picked = offsets[phase[knots]] + local
+        vertex = np.vstack(per_phase)[picked]
+        alpha = np.vstack(signs_phase)[picked]
+        # α.(v × ṙ) = ṙ.(α × v), so the ṙ coefficient of -m α.(v × ṙ) is m (v × α)
+        col = np.hstack(
+            [
+                self.index(K, knots)[:, None] + np.arange(3),
+                self.index(RD, knots)[:, None] + np.arange(3),
+                self.index(S, knots)[:, None],
+            ]
+        )
+        val = np.hstack([alpha, self.mass * np.cross(vertex, alpha), -np.ones((len(knots), 1))])
+        matrix = sp.csc_matrix(
+            (val.ravel(), (np.repeat(np.arange(len(knots)), 7), col.ravel())),
+            (len(knots), self.n_variables),
+        )
+        return matrix, np.zeros(len(knots))
+
+    def _momentum_rows_box(self):
+        """Eq. 18 reduced exactly for an axis-aligned box (centre c, half sizes h).
+
+        ``max_{r in box} α.(k_O - m r × ṙ) = α.k_O + m (c × α).ṙ + m Σ_d h_d |(α × ṙ)_d|`` and
+        ``|(α × ṙ)_d| = |ṙ_{d+2} - σ_d ṙ_{d+1}|`` with ``σ_d = α_{d+1} α_{d+2}`` (indices mod 3).
+        Six auxiliary ``u[d, σ] >= |ṙ_{d+2} - σ ṙ_{d+1}|`` (12 rows) and 8 rows
+        ``α.k_O + m (c × α).ṙ + m Σ_d h_d u[d, σ_d(α)] - s <= 0`` give the same bound exactly:
+        minimizing s drives every active u to its absolute value.
+        """
+        n = self.n_knots
+        phase = self.schedule.phase_of_knot
+        centers = np.array([region.box_center for region in self.regions])[phase]  # (N, 3)
+        halves = np.array([region.box_half_sizes for region in self.regions])[phase]
+        aux = PAPER_VARIABLES_PER_KNOT
+        knots = np.arange(n)
+        rows, cols, vals = [], [], []
+        row = 0
+        # 12 rows a knot: ±(ṙ_{d+2} - σ ṙ_{d+1}) - u[d, σ] <= 0
+        for d in range(3):
+            for k, sigma in enumerate((1.0, -1.0)):
+                for sign in (1.0, -1.0):
+                    r_index = row + knots * 20
+                    rows += [r_index] * 3
+                    cols += [
+                        self.index(RD, knots) + (d + 2) % 3,
+                        self.index(RD, knots) + (d + 1) % 3,
+                        self.index(aux + 2 * d + k, knots),
+                    ]
+                    vals += [np.full(n, sign), np.full(n, -sign * sigma), np.full(n, -1.0)]
+                    row += 1
+        # 8 rows a knot
+        for alpha in SIGNS:
+            r_index = row + knots * 20
+            coefficient = self.mass * np.cross(centers, alpha)  # (N, 3) on ṙ
+            for axis in range(3):
+                rows += [r_index, r_index]
+                cols += [self.index(K, knots) + axis, self.index(RD, knots) + axis]
+                vals += [np.full(n, alpha[axis]), coefficient[:, axis]]
+            for d in range(3):
+                sigma = alpha[(d + 1) % 3] * alpha[(d + 2) % 3]
+                rows.append(r_index)
+                cols.append(self.index(aux + 2 * d + (0 if sigma > 0 else 1), knots))
+                vals.append(self.mass * halves[:, d])
+            rows.append(r_index)
+            cols.append(self.index(S, knots))
+            vals.append(np.full(n, -1.0))
+            row += 1
+        matrix = sp.csc_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+            (20 * n, self.n_variables),
+        )
+        return matrix, np.zeros(20 * n)
+
+    # ------------------------------------------------------------------ data
+    def update(
+        self, boundary: BoundaryConditions | None = None, weights: CwcWeights | None = None
+    ) -> None:
+        """Change boundary conditions and/or weights without rebuilding the matrices.
+
+        The set of pinned quantities (which entries are ``None``) is part of the structure; to
+        change it, build a new problem.
+        """
+        if boundary is not None:
+            pinned = {name for name, _, _ in boundary.pinned()}
+            if hasattr(self, "boundary"):
+                old = {name for name, _, _ in self.boundary.pinned()}
+                if pinned != old:
+                    raise InvalidInputError(
+                        f"the pinned boundary quantities changed ({sorted(old)} → "
+                        f"{sorted(pinned)}); "
+                        "build a new CwcProblem for a different structure."
+                    )
+            else:
+                self._pinned_names = pinned
+                self._drop_unpinned_rows(pinned)
+            for name, rows in self._boundary_slices:
+                if name in pinned:
+                    self.b[rows] = getattr(boundary, name)
+            self.boundary = boundary
+        if weights is not None:
+            self.weights = weights
+            diagonal = np.zeros(self.n_variables)
+            diagonal[self._rdd] = 2.0 * weights.com_acceleration
+            self.P = sp.diags(diagonal).tocsc()
+            self.c = np.zeros(self.n_variables)
+            self.c[self.index(EPS)] = -weights.margin
+            self.c[self.index(S)] = weights.momentum
+            if self.relax:
+                self.c[self.index(self._eps_slack)] = self.relax_penalty
+                self.c[self.index(self._region_slack)] = self.relax_penalty
+
+    def _drop_unpinned_rows(self, pinned: set[str]) -> None:
+        keep = np.ones(self.A.shape[0], dtype=bool)
+        kept_slices = []
+        removed = 0
+        for name, rows in self._boundary_slices:
+            if name not in pinned:
+                keep[rows] = False
+                removed += 3
+            else:
+                kept_slices.append((name, slice(rows.start - removed, rows.stop - removed)))
+        self.A = self.A[np.flatnonzero(keep)].tocsc()
+        self.b = self.b[keep]
+        self._boundary_slices = kept_slices
+        self.row_counts["boundary"] -= removed
+
+    def qp(self) -> QpProblem:
+        """The assembled QP (shares arrays with this builder)."""
+        return QpProblem(self.P, self.c, self.A, self.b, self.G, self.h, self.x_lb, self.x_ub)
+
+    def unpack(self, x: np.ndarray) -> dict[str, np.ndarray]:
+        """Split a solution vector into named per-knot arrays (SI units)."""
+        out = {
+            name: x[self.indices3(offset)]
+            for name, offset in (("r", R), ("rd", RD), ("rdd", RDD), ("k_O", K), ("k_O_dot", KD))
+        }
+        out["margin"] = x[self.index(EPS)]
+        out["s"] = x[self.index(S)]
+        if self.relax:
+            out["margin_slack"] = x[self.index(self._eps_slack)]
+            out["region_slack"] = x[self.index(self._region_slack)]
+        return out

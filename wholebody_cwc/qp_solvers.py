@@ -1,0 +1,250 @@
+"""Sparse QP backends behind one interface, chosen by name (PIQP, ProxSuite, Clarabel).
+
+Every backend solves the same :class:`QpProblem`::
+
+    minimize    1/2 x^T P x + c^T x
+    subject to  A x = b,   G x <= h,   x_lb <= x <= x_ub
+
+and returns a :class:`QpSolution`. Backends are imported where used.
+"""
+
+from __future__ import annotations
+
+import time
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from .exceptions import SolverError
+
+
+@dataclass
+class QpProblem:
+    """A sparse convex QP in the form of the module docstring.
+
+    Attributes:
+        P: (n, n) symmetric positive semi-definite cost matrix (CSC).
+        c: (n,) linear cost.
+        A: (n_eq, n) equality matrix (CSC).
+        b: (n_eq,) equality right-hand side.
+        G: (n_in, n) inequality matrix (CSC).
+        h: (n_in,) inequality right-hand side.
+        x_lb: (n,) lower bounds (``-inf`` for none).
+        x_ub: (n,) upper bounds (``+inf`` for none).
+        soc_blocks: Optional second-order cones ``|F_k x + g_k| <= f_k x + e_k``, as a list of
+            ``(F, g, f, e)`` (sparse F); only backends with ``supports_soc`` accept them.
+    """
+
+    P: sp.csc_matrix
+    c: np.ndarray
+    A: sp.csc_matrix
+    b: np.ndarray
+    G: sp.csc_matrix
+    h: np.ndarray
+    x_lb: np.ndarray
+    x_ub: np.ndarray
+    soc_blocks: list = field(default_factory=list)
+
+    @property
+    def n_variables(self) -> int:
+        """Number of variables n."""
+        return self.P.shape[0]
+
+    @property
+    def n_constraints(self) -> int:
+        """Equality plus inequality rows (finite variable bounds not counted)."""
+        return self.A.shape[0] + self.G.shape[0]
+
+    def objective(self, x: np.ndarray) -> float:
+        """Objective value at ``x``."""
+        return float(0.5 * x @ (self.P @ x) + self.c @ x)
+
+    def residuals(self, x: np.ndarray) -> tuple[float, float, float]:
+        """Max equality residual, max inequality violation, max bound violation at ``x``."""
+        eq = float(np.max(np.abs(self.A @ x - self.b), initial=0.0))
+        ineq = float(np.max(self.G @ x - self.h, initial=0.0))
+        bound = float(max(np.max(self.x_lb - x, initial=0.0), np.max(x - self.x_ub, initial=0.0)))
+        return eq, max(ineq, 0.0), max(bound, 0.0)
+
+
+@dataclass
+class QpSolution:
+    """Result of a backend.
+
+    Attributes:
+        x: Primal solution (n,), or None when nothing usable was found.
+        status: ``"solved"``, ``"infeasible"``, ``"max_iterations"`` or ``"failed"``.
+        raw_status: The backend's own status text.
+        iterations: Iterations of the backend.
+        solve_time_s: Wall time of setup + solve [s].
+        solver: Backend name.
+    """
+
+    x: np.ndarray | None
+    status: str
+    raw_status: str
+    iterations: int
+    solve_time_s: float
+    solver: str
+
+    @property
+    def found(self) -> bool:
+        """Whether the backend reports an optimal solution."""
+        return self.status == "solved" and self.x is not None
+
+
+class QpBackend(ABC):
+    """A QP solver adapter: one :meth:`solve` method."""
+
+    name: str = ""
+    supports_soc: bool = False
+
+    def __init__(self, tolerance: float = 1e-8, max_iterations: int = 500, verbose: bool = False):
+        """Configure the backend's absolute tolerance, iteration limit and verbosity."""
+        self.tolerance = tolerance
+        self.max_iterations = max_iterations
+        self.verbose = verbose
+
+    @abstractmethod
+    def solve(self, problem: QpProblem, initial_guess: np.ndarray | None = None) -> QpSolution:
+        """Solve ``problem`` (optionally warm-started)."""
+
+
+def _finite_bounds(problem: QpProblem) -> tuple[sp.csc_matrix, np.ndarray]:
+    """Finite variable bounds as rows ``E x <= f`` (for backends without native bounds)."""
+    n = problem.n_variables
+    lower = np.flatnonzero(np.isfinite(problem.x_lb))
+    upper = np.flatnonzero(np.isfinite(problem.x_ub))
+    rows = sp.vstack(
+        [
+            sp.csc_matrix((-np.ones(len(lower)), (np.arange(len(lower)), lower)), (len(lower), n)),
+            sp.csc_matrix((np.ones(len(upper)), (np.arange(len(upper)), upper)), (len(upper), n)),
+        ]
+    ).tocsc()
+    return rows, np.concatenate([-problem.x_lb[lower], problem.x_ub[upper]])
+
+
+class PiqpBackend(QpBackend):
+    """PIQP: proximal interior point, sparse KKT factorization (github.com/PREDICT-EPFL/piqp)."""
+
+    name = "piqp"
+
+    def solve(self, problem: QpProblem, initial_guess: np.ndarray | None = None) -> QpSolution:
+        """Solve with ``piqp.SparseSolver`` (native variable bounds)."""
+        import piqp
+
+        start = time.perf_counter()
+        solver = piqp.SparseSolver()
+        solver.settings.verbose = self.verbose
+        solver.settings.eps_abs = self.tolerance
+        solver.settings.eps_rel = 1e-10
+        solver.settings.max_iter = self.max_iterations
+        solver.setup(
+            problem.P,
+            problem.c,
+            problem.A,
+            problem.b,
+            problem.G,
+            None,
+            problem.h,
+            problem.x_lb,
+            problem.x_ub,
+        )
+        status = solver.solve()
+        elapsed = time.perf_counter() - start
+        raw = str(status)
+        mapped = {
+            "PIQP_SOLVED": "solved",
+            "PIQP_PRIMAL_INFEASIBLE": "infeasible",
+            "PIQP_DUAL_INFEASIBLE": "infeasible",
+            "PIQP_MAX_ITER_REACHED": "max_iterations",
+        }
+        key = raw.split(".")[-1]
+        x = np.array(solver.result.x) if key in ("PIQP_SOLVED", "PIQP_MAX_ITER_REACHED") else None
+        return QpSolution(
+            x, mapped.get(key, "failed"), raw, int(solver.result.info.iter), elapsed, self.name
+        )
+
+
+class ClarabelBackend(QpBackend):
+    """Clarabel: interior point for conic programs (clarabel.org); handles second-order cones."""
+
+    name = "clarabel"
+    supports_soc = True
+
+    def solve(self, problem: QpProblem, initial_guess: np.ndarray | None = None) -> QpSolution:
+        """Solve with Clarabel: equalities in a zero cone, the rest in nonnegative / SOC cones."""
+        import clarabel
+
+        start = time.perf_counter()
+        bounds, bound_rhs = _finite_bounds(problem)
+        blocks = [problem.A, problem.G, bounds]
+        rhs = [problem.b, problem.h, bound_rhs]
+        cones = [
+            clarabel.ZeroConeT(problem.A.shape[0]),
+            clarabel.NonnegativeConeT(problem.G.shape[0] + bounds.shape[0]),
+        ]
+        for f_matrix, g_vector, f_row, e_scalar in problem.soc_blocks:
+            # |F x + g| <= f.x + e   <=>   (f.x + e, F x + g) in SOC  <=>  b - A x in SOC
+            blocks.append(sp.vstack([-sp.csr_matrix(f_row), -f_matrix]))
+            rhs.append(np.concatenate([[e_scalar], g_vector]))
+            cones.append(clarabel.SecondOrderConeT(1 + f_matrix.shape[0]))
+        a_all = sp.vstack(blocks).tocsc()
+        settings = clarabel.DefaultSettings()
+        settings.verbose = self.verbose
+        settings.tol_gap_abs = self.tolerance
+        settings.tol_gap_rel = self.tolerance
+        settings.tol_feas = self.tolerance
+        settings.max_iter = self.max_iterations
+        solver = clarabel.DefaultSolver(
+            sp.triu(problem.P).tocsc(), problem.c, a_all, np.concatenate(rhs), cones, settings
+        )
+        result = solver.solve()
+        elapsed = time.perf_counter() - start
+        raw = str(result.status)
+        if raw in ("Solved", "AlmostSolved"):
+            status = "solved"
+        elif "Infeasible" in raw:
+            status = "infeasible"
+        elif "MaxIterations" in raw:
+            status = "max_iterations"
+        else:
+            status = "failed"
+        x = np.array(result.x) if status in ("solved", "max_iterations") else None
+        return QpSolution(x, status, raw, int(result.iterations), elapsed, self.name)
+
+
+def _proxsuite_backend() -> type[QpBackend]:
+    from .proxsuite_backend import ProxsuiteBackend
+
+    return ProxsuiteBackend
+
+
+#: Backend classes by name (ProxSuite's adapter lives in :mod:`wholebody_cwc.proxsuite_backend`).
+BACKENDS = {
+    "piqp": lambda: PiqpBackend,
+    "proxsuite": _proxsuite_backend,
+    "clarabel": lambda: ClarabelBackend,
+}
+
+
+def get_backend(name: str | QpBackend, **options) -> QpBackend:
+    """Backend instance by name (``"piqp"``, ``"proxsuite"``, ``"clarabel"``) or pass-through.
+
+    Raises:
+        SolverError: unknown name (the message lists the valid ones) or backend not installed.
+    """
+    if isinstance(name, QpBackend):
+        return name
+    if name not in BACKENDS:
+        raise SolverError(f"unknown solver {name!r}; choose one of {', '.join(BACKENDS)}.")
+    module = {"piqp": "piqp", "proxsuite": "proxsuite", "clarabel": "clarabel"}[name]
+    try:
+        __import__(module)
+    except ImportError as error:
+        raise SolverError(
+            f"solver {name!r} is not installed; install it with `pip install {module}`."
+        ) from error
+    return BACKENDS[name]()(**options)
