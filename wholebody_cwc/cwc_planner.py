@@ -183,7 +183,7 @@ class CwcPlanner:
         weights = weights or CwcWeights()
         backend = get_backend(solver)
         if not relax:
-            self._precheck(boundary)
+            self._check_boundary(boundary)
         start = time.perf_counter()
         problem = self.problem(boundary, weights, relax)
         build_time = time.perf_counter() - start
@@ -271,8 +271,8 @@ class CwcPlanner:
         )
 
     # ------------------------------------------------------------------ diagnosis
-    def _precheck(self, boundary: BoundaryConditions) -> None:
-        """Cheap per-phase checks that name the phase before any QP is solved."""
+    def _check_boundary(self, boundary: BoundaryConditions) -> None:
+        """The initial (and final, if pinned) CoM must lie in its region."""
         schedule = self.schedule
         first = self.regions[schedule.phase_of_knot[0]]
         if not first.contains(boundary.initial_com, 1e-9):
@@ -293,6 +293,10 @@ class CwcPlanner:
                     knot=schedule.n_knots - 1,
                     cause="final CoM outside its region",
                 )
+
+    def _check_phases_statically(self) -> None:
+        """Per phase, an LP: can the contacts hold the robot at rest with the CoM in the region?"""
+        schedule = self.schedule
         for k, phase in enumerate(schedule.phases):
             best = self._static_margin(k)
             if best < self.margin_lower_bound:
@@ -364,7 +368,15 @@ class CwcPlanner:
         )
 
     def _diagnose(self, boundary, weights, backend, raw_status) -> PlanningError:
-        """Locate the first infeasible knot by solving the relaxed problem."""
+        """Explain an infeasible schedule, naming its first phase and knot.
+
+        First an LP per phase (can the contacts hold the robot at rest with the CoM in the
+        region?), then the first violated knot of the least-violating (relaxed) plan.
+        """
+        try:
+            self._check_phases_statically()
+        except PlanningError as error:
+            return error
         problem = self.problem(boundary, weights, relax=True)
         solution = backend.solve(problem.qp())
         if not solution.found and backend.name != "piqp":

@@ -260,6 +260,7 @@ class CwcProblem:
         if self.relax:
             blocks["margin_floor"] = self._margin_floor_rows()
         self.G = sp.vstack([blk[0] for blk in blocks.values()]).tocsc()
+        self.G.eliminate_zeros()  # e.g. friction facets have no torque part
         self.h = np.concatenate([blk[1] for blk in blocks.values()])
         self.row_counts = {"integration": equality.shape[0], "boundary": row - equality.shape[0]}
         self.row_counts.update({name: blk[0].shape[0] for name, blk in blocks.items()})
