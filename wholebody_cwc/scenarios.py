@@ -117,3 +117,50 @@ def get_scenario(name: str, robot: Humanoid | None = None) -> Scenario:
     if name not in SCENARIOS:
         raise InvalidInputError(f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}.")
     return SCENARIOS[name](robot)
+
+
+def paper_tilted(robot: Humanoid | None = None) -> Scenario:
+    """The paper's tilted terrain course (Sec. IV-B): μ = 0.4, exactly 268 knots.
+
+    Talos by default, on :meth:`Terrain.tilted_course` with its defaults (4 rows of two
+    0.4 x 0.4 m blocks tilted 15 deg, pitch/roll checkerboard, heights 0.15/0.30/0.30/0.15 m,
+    μ = 0.4 everywhere), footsteps from :func:`footsteps_for_terrain`: one per block, row by
+    row, left then right (8 footsteps; the feet end side by side on the last row).
+
+    Timing (a slower gait than on flat ground), knots every 50 ms: 1.5 s initial double support
+    (30 intervals), 8 single supports of 0.9 s (8 x 18 = 144), 7 intermediate double supports of
+    0.45 s (7 x 9 = 63), 1.5 s final double support (30):
+    30 + 144 + 63 + 30 = 267 intervals → 268 knots, 13.35 s (the paper: 268 samples,
+    4556 = 268 x 17 decision variables).
+    """
+    from .footstep_plan import footsteps_for_terrain
+    from .terrain import Terrain
+
+    robot = robot or Humanoid.from_name("talos")
+    terrain = Terrain.tilted_course()
+    left, right, steps = footsteps_for_terrain(terrain, robot)
+    timing = GaitTiming(
+        dt=0.05,
+        initial_double_support=1.5,
+        single_support=0.9,
+        double_support=0.45,
+        final_double_support=1.5,
+    )
+    schedule = ContactSchedule.from_footsteps(left, right, steps, timing)
+    # the nominal CoM, moved with the initial stance (its soles are put exactly on the ground)
+    q = robot.q_nominal
+    nominal_mid = 0.5 * (
+        robot.sole_contact(q, "left", 1.0).center + robot.sole_contact(q, "right", 1.0).center
+    )
+    initial_com = robot.nominal_com + 0.5 * (left.center + right.center) - nominal_mid
+    return Scenario(
+        "paper-tilted",
+        robot,
+        schedule,
+        initial_com,
+        "Talos on the tilted cinder-block course, mu = 0.4, 8 footsteps, 268 knots "
+        "(paper Sec. IV-B)",
+    )
+
+
+SCENARIOS["paper-tilted"] = paper_tilted
