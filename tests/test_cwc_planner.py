@@ -277,3 +277,76 @@ def test_bad_weights_raise():
         CwcWeights(margin=-1.0)
     with pytest.raises(InvalidInputError, match="com_acceleration"):
         CwcWeights(com_acceleration=float("nan"))
+
+
+@pytest.fixture(scope="module")
+def ellipsoid_plan(walk):
+    planner, boundary = walk
+    ellipsoidal = CwcPlanner(
+        planner.schedule,
+        planner.mass,
+        "talos",
+        regions="paper-ellipsoid",
+        nominal_com_height=0.8767,
+    )
+    return ellipsoidal, ellipsoidal.plan(boundary)
+
+
+def test_ellipsoid_inside_its_box(walk):
+    from wholebody_cwc import ComEllipsoid
+
+    planner, _ = walk
+    for box in planner.regions:
+        ellipsoid = ComEllipsoid.inscribed_in_box(box)
+        points = ellipsoid.boundary_points(500)
+        assert np.all(box.A @ points.T <= box.b[:, None] + 1e-12)
+        np.testing.assert_allclose(ellipsoid.semi_axes, np.sort(box.box_half_sizes))
+
+
+def test_ellipsoid_inscribed_in_general_polytope():
+    from wholebody_cwc import ComEllipsoid
+
+    # a tilted prism: a box cut by a slanted plane
+    a = np.vstack([np.eye(3), -np.eye(3), [[0.5, 0.0, 1.0]]])
+    b = np.array([0.2, 0.15, 1.0, 0.2, 0.15, -0.8, 1.1])
+    polytope = ComPolytope.from_halfspaces(a, b)
+    ellipsoid = ComEllipsoid.inscribed_in_polytope(polytope)
+    points = ellipsoid.boundary_points(2000)
+    assert np.all(a @ points.T <= b[:, None] + 1e-7)
+    assert ellipsoid.semi_axes.min() > 0.02
+
+
+def test_ellipsoid_plan_is_consistent(ellipsoid_plan):
+    planner, plan = ellipsoid_plan
+    assert plan.com_region["kind"] == "ellipsoid"
+    assert plan.solver["name"] == "clarabel"
+    assert np.all(plan.integration_residuals() <= 1e-8)
+    assert np.all(plan.s >= plan.k_G_l1 - 1e-6)  # eq. 22 bounds |k_G|_1 at every knot
+    for i in range(plan.n_knots):
+        region = planner.regions[plan.phase[i]]
+        assert region.contains(plan.r[i], 1e-6)
+        cone = planner.cones[plan.phase[i]]
+        assert cone.margin(plan.wrench[i], plan.disturbance_points[i]) == pytest.approx(
+            plan.margin[i], rel=1e-5, abs=1e-5
+        )
+        # literal eq. 21c at the solution: s is the exact worst case over the ellipsoid
+        w = np.linalg.cholesky(np.linalg.inv(region.Q)).T
+        bound = max(
+            alpha @ plan.k_O[i]
+            + plan.mass * alpha @ np.cross(plan.rd[i], region.center)
+            + plan.mass * np.linalg.norm(w @ np.cross(alpha, plan.rd[i]))
+            for alpha in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+        )
+        assert plan.s[i] == pytest.approx(bound, abs=1e-5)
+
+
+def test_literal_eq22_reaches_the_same_optimum(ellipsoid_plan, tmp_path):
+    pytest.importorskip("cvxpy")
+    from wholebody_cwc.cvxpy_reference import solve_reference
+
+    _, plan = ellipsoid_plan
+    data = json.loads(plan.save(tmp_path / "plan.json").read_text())
+    assert data["com_region"]["per_phase"][0].keys() == {"center", "Q"}
+    reference = solve_reference(data)
+    assert reference["objective"] == pytest.approx(plan.solver["objective"], rel=1e-6)
+    np.testing.assert_allclose(reference["values"]["r"], plan.r, atol=1e-5)

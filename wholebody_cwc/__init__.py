@@ -6,7 +6,7 @@ plan → whole-body motion → visualization.
 """
 
 from .centroidal_plan import CentroidalPlan
-from .com_region import ComPolytope, paper_box_regions
+from .com_region import ComEllipsoid, ComPolytope, paper_box_regions
 from .contact_schedule import ContactPhase, ContactSchedule, Footstep, GaitTiming
 from .contact_surface import ContactSurface
 from .cwc_planner import DEFAULT_SOLVER, CwcPlanner
@@ -37,6 +37,7 @@ __all__ = [
     "GRAVITY",
     "BoundaryConditions",
     "CentroidalPlan",
+    "ComEllipsoid",
     "ComPolytope",
     "ContactPhase",
     "ContactSchedule",

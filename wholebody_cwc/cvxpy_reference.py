@@ -101,6 +101,45 @@ def build_reference(plan: dict):
             lhs = force[group] @ abar[:, :3].T + torque[group] @ abar[:, 3:].T
             cons.append(cp.reshape(eps[group], (len(group), 1), order="C") <= lhs)
         region = regions[index]
+        if plan["com_region"]["kind"] == "ellipsoid":
+            # eq. 19: (r - c)^T Q (r - c) <= 1; eq. 22 for every α, with W^T W = Q^{-1}
+            center, q_matrix = np.array(region["center"]), np.array(region["Q"])
+            lower = np.linalg.cholesky(q_matrix)
+            cons.append(cp.norm((r[knots] - np.tile(center, (len(knots), 1))) @ lower, axis=1) <= 1)
+            w_matrix = np.linalg.cholesky(np.linalg.inv(q_matrix)).T
+            for alpha in SIGNS:
+                skew_a = np.array(
+                    [[0, -alpha[2], alpha[1]], [alpha[2], 0, -alpha[0]], [-alpha[1], alpha[0], 0]]
+                )
+                lhs = (
+                    s[knots]
+                    - k[knots] @ alpha
+                    - m
+                    * (
+                        cp.hstack(
+                            [
+                                cp.reshape(
+                                    rd[knots, 1] * center[2] - rd[knots, 2] * center[1],
+                                    (len(knots), 1),
+                                    order="C",
+                                ),
+                                cp.reshape(
+                                    rd[knots, 2] * center[0] - rd[knots, 0] * center[2],
+                                    (len(knots), 1),
+                                    order="C",
+                                ),
+                                cp.reshape(
+                                    rd[knots, 0] * center[1] - rd[knots, 1] * center[0],
+                                    (len(knots), 1),
+                                    order="C",
+                                ),
+                            ]
+                        )
+                        @ alpha
+                    )
+                )
+                cons.append(cp.norm(m * rd[knots] @ (w_matrix @ skew_a).T, axis=1) <= lhs)
+            continue
         a, b = np.array(region["A"]), np.array(region["b"])
         cons.append(r[knots] @ a.T <= np.tile(b, (len(knots), 1)))
         for vertex in np.array(region["vertices"]):

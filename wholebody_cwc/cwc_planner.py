@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .centroidal_plan import CentroidalPlan
-from .com_region import ComPolytope, paper_box_regions
+from .com_region import ComEllipsoid, ComPolytope, paper_box_regions
 from .contact_schedule import ContactSchedule
 from .cwc_problem import BoundaryConditions, CwcProblem
 from .exceptions import InvalidInputError, PlanningError
@@ -20,6 +20,10 @@ from .wrench_cone import ContactWrenchCone, WrenchConeCache
 
 #: Default QP backend: the fastest one that meets the accuracy bar (docs/solvers.md).
 DEFAULT_SOLVER = "piqp"
+#: Default backend for the ellipsoidal (second-order cone) variant.
+DEFAULT_SOCP_SOLVER = "clarabel"
+#: Built-in CoM regions: the paper's box (QP) and the ellipsoid with the box's axes (SOCP).
+REGION_NAMES = ("paper-box", "paper-ellipsoid")
 
 
 @dataclass
@@ -85,12 +89,17 @@ class CwcPlanner:
         self.robot = robot
         self.gravity = np.asarray(gravity, float)
         if isinstance(regions, str):
-            if regions != "paper-box":
+            if regions not in REGION_NAMES:
                 raise InvalidInputError(
-                    f"regions = {regions!r}; expected 'paper-box' or a list of ComPolytope "
-                    "(one per phase)."
+                    f"regions = {regions!r}; expected one of {', '.join(REGION_NAMES)} or a list "
+                    "of ComPolytope / ComEllipsoid (one per phase)."
                 )
-            regions = paper_box_regions(schedule, nominal_com_height)
+            boxes = paper_box_regions(schedule, nominal_com_height)
+            regions = (
+                boxes
+                if regions == "paper-box"
+                else [ComEllipsoid.inscribed_in_box(box) for box in boxes]
+            )
         self.regions = list(regions)
         if len(self.regions) != len(schedule.phases):
             raise InvalidInputError(
@@ -117,12 +126,19 @@ class CwcPlanner:
         self._problems: dict[tuple, CwcProblem] = {}
         self.build_time_s = 0.0
 
+    @property
+    def is_ellipsoidal(self) -> bool:
+        """Whether the CoM regions are ellipsoids (the problem is then an SOCP)."""
+        return isinstance(self.regions[0], ComEllipsoid)
+
     # ------------------------------------------------------------------ defaults
     def default_boundary(self, initial_com=None) -> BoundaryConditions:
         """At rest at ``initial_com`` (default: the centre of the first knot's region)."""
         if initial_com is None:
             region = self.regions[self.schedule.phase_of_knot[0]]
-            initial_com = region.vertices.mean(axis=0)
+            initial_com = (
+                region.center if isinstance(region, ComEllipsoid) else region.vertices.mean(axis=0)
+            )
         return BoundaryConditions(initial_com=np.asarray(initial_com, float))
 
     def problem(
@@ -158,7 +174,7 @@ class CwcPlanner:
         self,
         boundary: BoundaryConditions | None = None,
         weights: CwcWeights | None = None,
-        solver: str | QpBackend = DEFAULT_SOLVER,
+        solver: str | QpBackend | None = None,
         relax: bool = False,
         initial_guess: np.ndarray | None = None,
     ) -> CentroidalPlan:
@@ -167,7 +183,9 @@ class CwcPlanner:
         Args:
             boundary: Boundary conditions (default: :meth:`default_boundary`).
             weights: Objective weights (eq. 23).
-            solver: Backend name (``"piqp"``, ``"proxsuite"``, ``"clarabel"``) or instance.
+            solver: Backend name (``"piqp"``, ``"proxsuite"``, ``"clarabel"``) or instance;
+                None picks :data:`DEFAULT_SOLVER` (polytopes) or :data:`DEFAULT_SOCP_SOLVER`
+                (ellipsoids).
             relax: Return the least-violating plan instead of raising when infeasible; its
                 violations are in ``plan.extra["violations"]``.
             initial_guess: Warm start for backends that use one.
@@ -181,6 +199,8 @@ class CwcPlanner:
         """
         boundary = boundary or self.default_boundary()
         weights = weights or CwcWeights()
+        if solver is None:
+            solver = DEFAULT_SOCP_SOLVER if self.is_ellipsoidal else DEFAULT_SOLVER
         backend = get_backend(solver)
         if not relax:
             self._check_boundary(boundary)
@@ -240,7 +260,10 @@ class CwcPlanner:
             k_O_dot=values["k_O_dot"],
             margin=values["margin"],
             s=values["s"],
-            com_region={"kind": "polytope", "per_phase": [r.to_dict() for r in self.regions]},
+            com_region={
+                "kind": "ellipsoid" if problem.ellipsoid else "polytope",
+                "per_phase": [r.to_dict() for r in self.regions],
+            },
             weights=problem.weights.to_dict(),
             disturbance_points=self.disturbance_points.copy(),
             disturbance_norm=self.disturbance_norm.copy(),
@@ -263,7 +286,9 @@ class CwcPlanner:
             },
             extra={
                 "margin_lower_bound": self.margin_lower_bound,
-                "momentum_bound": "box-reduced" if problem.reduced else "vertices",
+                "momentum_bound": "eq. 22 (second-order cones)"
+                if problem.ellipsoid
+                else ("box-reduced" if problem.reduced else "vertices"),
                 "friction_pyramid": {"n_edges": self.n_edges, "kind": self.pyramid},
                 "integration": "eq. 11: backward Euler on rdd and k_O_dot, midpoint on rd",
                 "relaxed": problem.relax,
@@ -316,6 +341,8 @@ class CwcPlanner:
         from scipy.optimize import linprog
 
         region = self.regions[phase_index]
+        if isinstance(region, ComEllipsoid):  # optimistic: blame only what surely fails
+            region = region.bounding_box()
         cone = self.cones[phase_index]
         knots = self.schedule.knots_of_phase(phase_index)
         point = (
@@ -348,6 +375,8 @@ class CwcPlanner:
         from scipy.optimize import linprog
 
         region = self.regions[phase_index]
+        if isinstance(region, ComEllipsoid):
+            region = region.bounding_box()
         probe = linprog(
             np.zeros(3), A_ub=region.A, b_ub=region.b, bounds=[(None, None)] * 3, method="highs"
         )
@@ -379,8 +408,9 @@ class CwcPlanner:
             return error
         problem = self.problem(boundary, weights, relax=True)
         solution = backend.solve(problem.qp())
-        if not solution.found and backend.name != "piqp":
-            solution = get_backend("piqp").solve(problem.qp())
+        fallback = DEFAULT_SOCP_SOLVER if self.is_ellipsoidal else DEFAULT_SOLVER
+        if not solution.found and backend.name != fallback:
+            solution = get_backend(fallback).solve(problem.qp())
         if not solution.found:
             return PlanningError(
                 f"the planning problem is infeasible (solver {backend.name}: {raw_status}) and "

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from .com_region import ComPolytope
+from .com_region import ComEllipsoid, ComPolytope
 from .contact_schedule import ContactSchedule
 from .exceptions import InvalidInputError
 from .qp_solvers import QpProblem
@@ -185,8 +185,14 @@ class CwcProblem:
             raise InvalidInputError(
                 f"momentum_bound = {momentum_bound!r}; expected 'auto', 'box' or 'vertices'."
             )
-        all_boxes = all(region.is_box for region in regions)
-        if momentum_bound == "box" and not all_boxes:
+        ellipsoids = [isinstance(region, ComEllipsoid) for region in regions]
+        if any(ellipsoids) and not all(ellipsoids):
+            raise InvalidInputError(
+                "CoM regions mix ellipsoids and polytopes; use one kind for the whole schedule."
+            )
+        self.ellipsoid = bool(ellipsoids) and all(ellipsoids)
+        all_boxes = not self.ellipsoid and all(region.is_box for region in regions)
+        if momentum_bound == "box" and not all_boxes:  # ellipsoids: eq. 22, always
             raise InvalidInputError("momentum_bound='box' needs axis-aligned box CoM regions.")
         self.reduced = all_boxes if momentum_bound == "auto" else momentum_bound == "box"
         self.schedule = schedule
@@ -250,13 +256,15 @@ class CwcProblem:
             self.A = equality.tocsc()
         self.b = np.zeros(self.A.shape[0])
 
-        blocks = {
-            "margin": self._margin_rows(),
-            "com_region": self._region_rows(),
-            "momentum_bound": self._momentum_rows_box()
-            if self.reduced
-            else self._momentum_rows_vertices(),
-        }
+        blocks = {"margin": self._margin_rows()}
+        if self.ellipsoid:
+            self.soc = self._ellipsoid_cones()
+        else:
+            self.soc = None
+            blocks["com_region"] = self._region_rows()
+            blocks["momentum_bound"] = (
+                self._momentum_rows_box() if self.reduced else self._momentum_rows_vertices()
+            )
         if self.relax:
             blocks["margin_floor"] = self._margin_floor_rows()
         self.G = sp.vstack([blk[0] for blk in blocks.values()]).tocsc()
@@ -264,6 +272,8 @@ class CwcProblem:
         self.h = np.concatenate([blk[1] for blk in blocks.values()])
         self.row_counts = {"integration": equality.shape[0], "boundary": row - equality.shape[0]}
         self.row_counts.update({name: blk[0].shape[0] for name, blk in blocks.items()})
+        if self.soc is not None:
+            self.row_counts["second_order_cones"] = self.soc[0].shape[0]
         self.x_lb = np.full(self.n_variables, -np.inf)
         self.x_ub = np.full(self.n_variables, np.inf)
         if self.relax:
@@ -362,6 +372,72 @@ class CwcProblem:
         )
         rhs = -m * abar[:, :3] @ self.gravity
         return matrix, rhs
+
+    def _ellipsoid_cones(self):
+        """Eqs. 19 and 22 as second-order cones ``g - F x ∈ SOC(4)``, 9 a knot.
+
+        Region (eq. 19) with ``Q = L L^T``: ``|L^T (r - c)| <= 1`` (``+ σ_r`` when relaxed).
+        Momentum bound (eq. 22) for each of the 8 sign vectors α, with ``W = L^{-1}``
+        (``W^T W = Q^{-1}``): ``|m W [α]× ṙ| <= s - α.k_O - m α.(ṙ × c)``, and
+        ``α.(ṙ × c) = (c × α).ṙ``.
+        """
+        n = self.n_knots
+        phase = self.schedule.phase_of_knot
+        centers = np.array([region.center for region in self.regions])[phase]  # (N, 3)
+        lowers = np.array([np.linalg.cholesky(region.Q) for region in self.regions])[phase]
+        inverses = np.linalg.inv(lowers)  # W per knot (N, 3, 3)
+        knots = np.arange(n)
+        rows, cols, vals = [], [], []
+        g_parts, dims = [], []
+        row = 0
+        # region cones: row 0: t = 1 (+ σ_r); rows 1-3: u = L^T r - L^T c  (F = -L^T)
+        r_cols = self.index(R, knots)[:, None] + np.arange(3)
+        block_rows = row + 4 * knots
+        if self.relax:
+            rows.append(block_rows)
+            cols.append(self.index(self._region_slack, knots))
+            vals.append(-np.ones(n))
+        for a in range(3):
+            for b in range(3):
+                rows.append(block_rows + 1 + a)
+                cols.append(r_cols[:, b])
+                vals.append(-lowers[:, b, a])  # (L^T)[a, b] = L[b, a]
+        g_region = np.zeros((n, 4))
+        g_region[:, 0] = 1.0
+        g_region[:, 1:] = -np.einsum("nba,nb->na", lowers, centers)
+        g_parts.append(g_region.ravel())
+        dims += [4] * n
+        row += 4 * n
+        # momentum cones, one block of 4 rows per (α, knot)
+        rd_cols = self.index(RD, knots)[:, None] + np.arange(3)
+        k_cols = self.index(K, knots)[:, None] + np.arange(3)
+        for alpha in SIGNS:
+            block_rows = row + 4 * knots
+            # t = s - α.k_O - m (c × α).ṙ  →  F_t = -1 on s, +α on k_O, +m (c × α) on ṙ
+            rows.append(block_rows)
+            cols.append(self.index(S, knots))
+            vals.append(-np.ones(n))
+            coefficient = self.mass * np.cross(centers, alpha)
+            for a in range(3):
+                rows += [block_rows, block_rows]
+                cols += [k_cols[:, a], rd_cols[:, a]]
+                vals += [np.full(n, alpha[a]), coefficient[:, a]]
+            # u = m W [α]× ṙ  →  F_u = -m W [α]×
+            matrix = -self.mass * inverses @ skew(alpha)  # (N, 3, 3)
+            for a in range(3):
+                for b in range(3):
+                    rows.append(block_rows + 1 + a)
+                    cols.append(rd_cols[:, b])
+                    vals.append(matrix[:, a, b])
+            g_parts.append(np.zeros(4 * n))
+            dims += [4] * n
+            row += 4 * n
+        f_matrix = sp.csc_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+            (row, self.n_variables),
+        )
+        f_matrix.eliminate_zeros()
+        return f_matrix, np.concatenate(g_parts), dims
 
     def _margin_floor_rows(self):
         """Relaxed eq. 4: ``-ε[i] - σ_ε[i] <= -ε_min`` (only with ``relax=True``)."""
@@ -534,7 +610,9 @@ class CwcProblem:
 
     def qp(self) -> QpProblem:
         """The assembled QP (shares arrays with this builder)."""
-        return QpProblem(self.P, self.c, self.A, self.b, self.G, self.h, self.x_lb, self.x_ub)
+        return QpProblem(
+            self.P, self.c, self.A, self.b, self.G, self.h, self.x_lb, self.x_ub, self.soc
+        )
 
     def unpack(self, x: np.ndarray) -> dict[str, np.ndarray]:
         """Split a solution vector into named per-knot arrays (SI units)."""
