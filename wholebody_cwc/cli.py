@@ -1,4 +1,4 @@
-"""Command line: ``wholebody-cwc {info,plan,bench}``."""
+"""Command line: ``wholebody-cwc {walk,plan,info,bench}`` (``walk`` when no command is given)."""
 
 from __future__ import annotations
 
@@ -24,8 +24,7 @@ def _info(args) -> int:
     cone = ContactWrenchCone.from_contacts(contacts)
     elapsed = time.perf_counter() - start
     weight = robot.mass * np.array([0.0, 0.0, 9.81])
-    com = robot.nominal_com
-    wrench = np.concatenate([weight, np.cross(com, weight)])
+    wrench = np.concatenate([weight, np.cross(robot.nominal_com, weight)])
     point = np.mean([c.center for c in contacts], axis=0)
     print(
         f"Double-support CWC (mu = {args.mu}, 4-edge inner pyramids): "
@@ -33,7 +32,7 @@ def _info(args) -> int:
         f"{elapsed * 1e3:.1f} ms"
     )
     print(
-        f"Static margin at the nominal CoM (eq. 8, Q_w = I, p_w = middle of the soles): "
+        "Static margin at the nominal CoM (eq. 8, Q_w = I, p_w = middle of the soles): "
         f"{cone.margin(wrench, point):.2f}"
     )
     return 0
@@ -47,19 +46,47 @@ def _plan(args) -> int:
     scenario = get_scenario(args.scenario)
     robot = scenario.robot
     print(f"scenario {scenario.name}: {scenario.description}")
-    if args.planner != "cwc":
-        raise WholeBodyCwcError(f"planner {args.planner!r} is not available; use --planner cwc.")
-    planner = CwcPlanner(
-        scenario.schedule,
-        robot.mass,
-        robot.name,
-        regions=args.region,
-        nominal_com_height=robot.nominal_com_height,
-    )
-    plan = planner.plan(BoundaryConditions(initial_com=scenario.initial_com), solver=args.solver)
+    if args.planner == "zmp":
+        from .zmp_baseline import plan_zmp
+
+        plan = plan_zmp(
+            scenario.schedule,
+            robot.mass,
+            robot.nominal_com_height,
+            robot.name,
+            initial_com=scenario.initial_com,
+        )
+    else:
+        planner = CwcPlanner(
+            scenario.schedule,
+            robot.mass,
+            robot.name,
+            regions=args.region,
+            nominal_com_height=robot.nominal_com_height,
+        )
+        plan = planner.plan(
+            BoundaryConditions(initial_com=scenario.initial_com), solver=args.solver
+        )
     print(plan.summary())
-    path = plan.save(args.out)
-    print(f"wrote {path}")
+    print(f"wrote {plan.save(args.out)}")
+    return 0
+
+
+def _walk(args) -> int:
+    from .walk import run_walk
+
+    result = run_walk(
+        robot=args.robot,
+        terrain=args.terrain,
+        steps=args.steps,
+        planner=args.planner,
+        region=args.region,
+        solver=args.solver,
+        out=args.out,
+        html=not args.no_html,
+        progress=True,
+    )
+    print(result.summary())
     return 0
 
 
@@ -75,33 +102,63 @@ def _bench(args) -> int:
     return 0
 
 
+REGIONS = ["paper-box", "paper-ellipsoid"]
+SOLVER_HELP = "QP backend: piqp, proxsuite, clarabel (default: piqp; clarabel for ellipsoids)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``wholebody-cwc``."""
-    from .cwc_planner import DEFAULT_SOLVER
-
     parser = argparse.ArgumentParser(
         prog="wholebody-cwc",
         description="Robust humanoid walking by convex optimization of the contact wrench cone "
-        "margin (Dai & Tedrake, Humanoids 2016).",
+        "margin (Dai & Tedrake, Humanoids 2016). Without a command: walk.",
     )
     sub = parser.add_subparsers(dest="command")
-    info = sub.add_parser("info", help="robot summary and its double-support wrench cone")
-    info.add_argument("--robot", default="talos", help="robot name (default: talos)")
-    info.add_argument("--mu", type=float, default=1.0, help="friction coefficient (default 1)")
-    info.set_defaults(func=_info)
 
-    plan = sub.add_parser("plan", help="plan a scenario with the CWC planner, write the plan file")
-    plan.add_argument("--scenario", default="paper-flat", help="scenario (default: paper-flat)")
-    plan.add_argument("--planner", default="cwc", choices=["cwc"], help="planner (default: cwc)")
-    plan.add_argument(
-        "--solver",
-        default=DEFAULT_SOLVER,
-        help=f"QP backend: piqp, proxsuite, clarabel (default: {DEFAULT_SOLVER})",
+    walk = sub.add_parser("walk", help="the main job: plan, track and animate a walk (default)")
+    walk.add_argument("--robot", default="talos", help="robot: talos or g1 (default: talos)")
+    walk.add_argument(
+        "--terrain",
+        default="flat",
+        choices=["flat", "tilted", "stairs"],
+        help="terrain (default: flat)",
     )
+    walk.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="number of footsteps (default: 6 on flat ground, all on the others)",
+    )
+    walk.add_argument(
+        "--planner", default="cwc", choices=["cwc", "zmp"], help="centroidal planner (default: cwc)"
+    )
+    walk.add_argument(
+        "--region",
+        default="paper-box",
+        choices=REGIONS,
+        help="CoM region of the CWC planner (default: paper-box)",
+    )
+    walk.add_argument("--solver", default=None, help=SOLVER_HELP)
+    walk.add_argument(
+        "--out", type=Path, default=Path("out/walk"), help="output folder (default: out/walk)"
+    )
+    walk.add_argument("--no-html", action="store_true", help="skip the Meshcat animation")
+    walk.set_defaults(func=_walk)
+
+    plan = sub.add_parser("plan", help="plan a scenario, write the plan file")
+    plan.add_argument(
+        "--scenario",
+        default="paper-flat",
+        help="scenario: paper-flat or paper-tilted (default: paper-flat)",
+    )
+    plan.add_argument(
+        "--planner", default="cwc", choices=["cwc", "zmp"], help="planner (default: cwc)"
+    )
+    plan.add_argument("--solver", default=None, help=SOLVER_HELP)
     plan.add_argument(
         "--region",
         default="paper-box",
-        choices=["paper-box"],
+        choices=REGIONS,
         help="CoM admissible region (default: paper-box)",
     )
     plan.add_argument(
@@ -111,6 +168,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="plan file to write (default: out/plan.json)",
     )
     plan.set_defaults(func=_plan)
+
+    info = sub.add_parser("info", help="robot summary and its double-support wrench cone")
+    info.add_argument("--robot", default="talos", help="robot name (default: talos)")
+    info.add_argument("--mu", type=float, default=1.0, help="friction coefficient (default 1)")
+    info.set_defaults(func=_info)
 
     bench = sub.add_parser("bench", help="benchmark the planner's backends (table + JSON)")
     bench.add_argument("--json", type=Path, default=None, help="write the rows to this JSON file")
@@ -129,10 +191,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``wholebody-cwc``."""
     warnings.filterwarnings("ignore", category=DeprecationWarning)
+    argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser()
+    if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
+        argv = ["walk", *argv]
     args = parser.parse_args(argv)
-    if args.command is None:
-        args = parser.parse_args(["plan", *(argv or [])])
     try:
         return args.func(args)
     except WholeBodyCwcError as error:

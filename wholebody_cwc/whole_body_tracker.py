@@ -81,7 +81,7 @@ class TrackingWeights:
         posture_time_constant: τ of the posture and trunk pulls [s] (> 0).
     """
 
-    posture: float = 1.0
+    posture: float = 10.0
     arm_posture: float = 10.0
     trunk_orientation: float = 10.0
     momentum: float = 5e5
