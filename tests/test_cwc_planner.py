@@ -36,7 +36,13 @@ TIMING = GaitTiming(
 def walk(talos):
     left, right, steps = flat_walk_footsteps(talos, 3, 0.2)
     schedule = ContactSchedule.from_footsteps(left, right, steps, TIMING)
-    planner = CwcPlanner(schedule, talos.mass, "talos", nominal_com_height=talos.nominal_com_height)
+    planner = CwcPlanner(
+        schedule,
+        talos.mass,
+        "talos",
+        nominal_com_height=talos.nominal_com_height,
+        regions="paper-box",
+    )
     boundary = BoundaryConditions(initial_com=talos.nominal_com)
     return planner, boundary
 
@@ -74,6 +80,7 @@ def test_paper_flat_has_549_knots_and_9333_variables(talos):
         talos.mass,
         momentum_bound="vertices",
         nominal_com_height=talos.nominal_com_height,
+        regions="paper-box",
     )
     problem = planner.problem(BoundaryConditions(initial_com=scenario.initial_com), CwcWeights())
     assert problem.n_variables == 9333 == problem.n_paper_variables
@@ -213,7 +220,9 @@ def test_malformed_plan_file(plan, tmp_path, mutate, message):
 
 def test_tilted_contacts_plan_is_consistent(talos):
     schedule = tilted_schedule(talos, mu=0.6)
-    planner = CwcPlanner(schedule, talos.mass, nominal_com_height=talos.nominal_com_height)
+    planner = CwcPlanner(
+        schedule, talos.mass, nominal_com_height=talos.nominal_com_height, regions="paper-box"
+    )
     plan = planner.plan(BoundaryConditions(initial_com=talos.nominal_com))
     assert np.all(plan.integration_residuals() <= 1e-8)
     for i in range(plan.n_knots):
@@ -226,7 +235,9 @@ def test_tilted_contacts_plan_is_consistent(talos):
 
 def test_low_friction_on_tilt_is_infeasible_and_names_the_phase(talos):
     schedule = tilted_schedule(talos, mu=0.05)
-    planner = CwcPlanner(schedule, talos.mass, nominal_com_height=talos.nominal_com_height)
+    planner = CwcPlanner(
+        schedule, talos.mass, nominal_com_height=talos.nominal_com_height, regions="paper-box"
+    )
     with pytest.raises(PlanningError, match="phase") as info:
         planner.plan(BoundaryConditions(initial_com=talos.nominal_com))
     assert info.value.phase is not None and info.value.phase >= 1

@@ -36,7 +36,11 @@ G = 9.81
 def tilted(talos):
     scenario = paper_tilted(talos)
     planner = CwcPlanner(
-        scenario.schedule, talos.mass, "talos", nominal_com_height=talos.nominal_com_height
+        scenario.schedule,
+        talos.mass,
+        "talos",
+        nominal_com_height=talos.nominal_com_height,
+        regions="paper-box",
     )
     plan = planner.plan(BoundaryConditions(initial_com=scenario.initial_com))
     return scenario, planner, plan
@@ -46,7 +50,11 @@ def tilted(talos):
 def flat(talos):
     scenario = paper_flat(talos)
     planner = CwcPlanner(
-        scenario.schedule, talos.mass, "talos", nominal_com_height=talos.nominal_com_height
+        scenario.schedule,
+        talos.mass,
+        "talos",
+        nominal_com_height=talos.nominal_com_height,
+        regions="paper-box",
     )
     plan = planner.plan(BoundaryConditions(initial_com=scenario.initial_com))
     return scenario, planner, plan
@@ -76,6 +84,7 @@ def test_paper_tilted_has_268_knots_and_4556_paper_variables(talos, tilted):
         talos.mass,
         momentum_bound="vertices",
         nominal_com_height=talos.nominal_com_height,
+        regions="paper-box",
     )
     problem = planner.problem(BoundaryConditions(initial_com=scenario.initial_com), CwcWeights())
     assert problem.n_paper_variables == 4556  # the paper's count for 268 samples
@@ -93,6 +102,7 @@ def test_paper_tilted_plan_is_feasible_and_can_keep_a_positive_margin(talos, til
         nominal_com_height=talos.nominal_com_height,
         margin_lower_bound=10.0,
         cache=planner.cache,
+        regions="paper-box",
     ).plan(BoundaryConditions(initial_com=scenario.initial_com))
     assert floored.margin.min() >= 10.0 - 1e-6
 

@@ -33,7 +33,11 @@ CLEARANCE = 0.05
 def _plan(robot, left, right, steps):
     schedule = ContactSchedule.from_footsteps(left, right, steps, TIMING)
     planner = CwcPlanner(
-        schedule, robot.mass, robot.name, nominal_com_height=robot.nominal_com_height
+        schedule,
+        robot.mass,
+        robot.name,
+        nominal_com_height=robot.nominal_com_height,
+        regions="paper-box",
     )
     return planner.plan(BoundaryConditions(initial_com=robot.nominal_com))
 

@@ -114,7 +114,11 @@ def run_benchmarks(
             walk = scaling_walk(int(case.split("-")[1]), robot)
             schedule, initial = walk.schedule, walk.initial_com
         planner = CwcPlanner(
-            schedule, robot.mass, robot.name, nominal_com_height=robot.nominal_com_height
+            schedule,
+            robot.mass,
+            robot.name,
+            nominal_com_height=robot.nominal_com_height,
+            regions="paper-box",
         )
         boundary = BoundaryConditions(initial_com=initial)
         if solver == "cvxpy-clarabel":

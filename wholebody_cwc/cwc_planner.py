@@ -22,8 +22,81 @@ from .wrench_cone import ContactWrenchCone, WrenchConeCache
 DEFAULT_SOLVER = "piqp"
 #: Default backend for the ellipsoidal (second-order cone) variant.
 DEFAULT_SOCP_SOLVER = "clarabel"
-#: Built-in CoM regions: the paper's box (QP) and the ellipsoid with the box's axes (SOCP).
-REGION_NAMES = ("paper-box", "paper-ellipsoid")
+#: Built-in CoM regions: derived from the robot's kinematics (``robots/<name>_com_region.json``,
+#: QP) and the largest axis-aligned ellipsoid inside them (SOCP); the paper's box (QP) and the
+#: ellipsoid with the box's axes (SOCP), for the paper's experiments.
+REGION_NAMES = ("derived", "derived-ellipsoid", "kinematic", "paper-box", "paper-ellipsoid")
+
+
+def named_regions(
+    name: str, schedule: ContactSchedule, robot: str, nominal_com_height: float | None = None
+) -> list:
+    """The paper's regions by name: ``"paper-box"`` (QP) or ``"paper-ellipsoid"`` (SOCP).
+
+    The derived regions (``"derived"``, ``"derived-ellipsoid"``) need the phases' cones and are
+    built by :class:`CwcPlanner`: the kinematic region of the stance soles
+    (:mod:`kinematic_region`: where the robot can put its CoM) intersected with a *gait box*
+    (:func:`gait_boxes`: where a natural gait puts it). A large region makes the |k_G|_1 bound of
+    eq. 18 loose, hence large planned angular momentum; the gait box keeps it tight. When the gait
+    box lies inside the kinematic region the box itself is used (exact box reduction of eq. 18);
+    otherwise the intersection polytope (literal eq. 18, at most 20 vertices); where the
+    intersection is empty or cannot hold the robot at rest, the kinematic region alone.
+    """
+    if name not in ("paper-box", "paper-ellipsoid"):
+        raise InvalidInputError(f"named_regions: {name!r} is not 'paper-box' or 'paper-ellipsoid'.")
+    boxes = paper_box_regions(schedule, nominal_com_height)
+    return boxes if name == "paper-box" else [ComEllipsoid.inscribed_in_box(b) for b in boxes]
+
+
+def _intersect(kinematic: ComPolytope, box: ComPolytope) -> ComPolytope | None:
+    """``kinematic ∩ box`` (the box itself if inside), at most 20 vertices; None if empty."""
+    from .kinematic_region import prune_vertices, vertices_from_halfspaces
+
+    if np.all(kinematic.A @ box.vertices.T <= kinematic.b[:, None] + 1e-12):
+        return box
+    a = np.vstack([kinematic.A, box.A])
+    b = np.concatenate([kinematic.b, box.b])
+    vertices = vertices_from_halfspaces(a, b)
+    if len(vertices) < 4 or np.linalg.matrix_rank(vertices[1:] - vertices[0]) < 3:
+        return None
+    if len(vertices) > 20:
+        vertices = prune_vertices(vertices, 20)
+        return ComPolytope(*halfspaces_from(vertices), vertices)
+    return ComPolytope(a, b, vertices)
+
+
+def gait_boxes(
+    schedule: ContactSchedule,
+    nominal_com_height: float | None,
+    kinematic: Sequence[ComPolytope] | None = None,
+) -> list[ComPolytope]:
+    """Per phase, the paper's box widened vertically: the global bound of the derived region.
+
+    Horizontally the paper's box scaled to the robot, a ``0.3 h / 0.8`` m square around the
+    middle of the stance soles, or in double support, when ``kinematic`` regions are given, around
+    the middle of their vertices (with feet far apart at different heights the reachable CoMs lie
+    off the soles' middle); vertically from ``0.8 h`` to ``1.1 h`` above the *lowest* stance sole
+    (h: nominal CoM height; the paper's box spans 0.94 h to 1.06 h above the soles' middle, which is
+    out of reach when one foot stands on a block).
+    """
+    h = 0.8 if nominal_com_height is None else float(nominal_com_height)
+    side = 0.3 * h / 0.8
+    out = []
+    for index, phase in enumerate(schedule.phases):
+        center = phase.support_center.copy()
+        if kinematic is not None and phase.kind == "double":
+            center[:2] = kinematic[index].vertices[:, :2].mean(axis=0)
+        low = min(float(np.min(c.points[:, 2])) for c in phase.contacts)
+        z0, z1 = low + 0.8 * h, low + 1.1 * h
+        out.append(ComPolytope.box([center[0], center[1], 0.5 * (z0 + z1)], [side, side, z1 - z0]))
+    return out
+
+
+def halfspaces_from(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Facets ``(A, b)`` of the hull of ``vertices`` (cdd V → H)."""
+    from .kinematic_region import halfspaces_from_vertices
+
+    return halfspaces_from_vertices(vertices)
 
 
 @dataclass
@@ -54,7 +127,10 @@ class CwcPlanner:
         schedule: Contact phases and knots.
         mass: Robot mass m [kg].
         robot: Robot name recorded in the plan.
-        regions: CoM region per phase (list of :class:`ComPolytope`), or ``"paper-box"``.
+        regions: CoM region per phase (list of :class:`ComPolytope` or of
+            :class:`ComEllipsoid`), or a name of :data:`REGION_NAMES`: ``"derived"`` (default:
+            from the robot's kinematics, needs ``robot`` to be a registry name),
+            ``"derived-ellipsoid"``, ``"paper-box"``, ``"paper-ellipsoid"``.
         nominal_com_height: Robot CoM height above the soles [m], to scale the paper's box.
         disturbance_norm: Q_w (6, 6); identity by default (Sec. IV-A).
         disturbance_points: p_w per knot (N, 3) [m]; default: the middle of the stance soles.
@@ -71,7 +147,7 @@ class CwcPlanner:
         schedule: ContactSchedule,
         mass: float,
         robot: str = "robot",
-        regions: str | Sequence[ComPolytope] = "paper-box",
+        regions: str | Sequence[ComPolytope | ComEllipsoid] = "derived",
         nominal_com_height: float | None = None,
         disturbance_norm: np.ndarray | None = None,
         disturbance_points: np.ndarray | None = None,
@@ -88,24 +164,6 @@ class CwcPlanner:
         self.mass = float(mass)
         self.robot = robot
         self.gravity = np.asarray(gravity, float)
-        if isinstance(regions, str):
-            if regions not in REGION_NAMES:
-                raise InvalidInputError(
-                    f"regions = {regions!r}; expected one of {', '.join(REGION_NAMES)} or a list "
-                    "of ComPolytope / ComEllipsoid (one per phase)."
-                )
-            boxes = paper_box_regions(schedule, nominal_com_height)
-            regions = (
-                boxes
-                if regions == "paper-box"
-                else [ComEllipsoid.inscribed_in_box(box) for box in boxes]
-            )
-        self.regions = list(regions)
-        if len(self.regions) != len(schedule.phases):
-            raise InvalidInputError(
-                f"{len(self.regions)} CoM regions for {len(schedule.phases)} phases; give one per "
-                "phase."
-            )
         self.cache = cache or WrenchConeCache(n_edges, pyramid)
         if (self.cache.n_edges, self.cache.pyramid) != (n_edges, pyramid):
             raise InvalidInputError("the cone cache was built for other n_edges / pyramid.")
@@ -122,9 +180,51 @@ class CwcPlanner:
         self.momentum_bound = momentum_bound
         self.margin_lower_bound = float(margin_lower_bound)
         self.n_edges, self.pyramid = n_edges, pyramid
+        self.region_notes: list[str] = []
+        if isinstance(regions, str):
+            if regions not in REGION_NAMES:
+                raise InvalidInputError(
+                    f"regions = {regions!r}; expected one of {', '.join(REGION_NAMES)} or a list "
+                    "of ComPolytope / ComEllipsoid (one per phase)."
+                )
+            if regions in ("derived", "derived-ellipsoid", "kinematic"):
+                regions = self._derived_regions(regions, nominal_com_height)
+            else:
+                regions = named_regions(regions, schedule, robot, nominal_com_height)
+        self.regions = list(regions)
+        if len(self.regions) != len(schedule.phases):
+            raise InvalidInputError(
+                f"{len(self.regions)} CoM regions for {len(schedule.phases)} phases; give one per "
+                "phase."
+            )
         self.cone_time_s = time.perf_counter() - start
         self._problems: dict[tuple, CwcProblem] = {}
         self.build_time_s = 0.0
+
+    def _derived_regions(self, name: str, nominal_com_height: float | None) -> list:
+        """Kinematic regions ∩ gait boxes (``name``: derived, derived-ellipsoid, kinematic).
+
+        Per phase, the kinematic region alone where the intersection is empty or cannot hold the
+        robot at rest (a static LP).
+        """
+        from .kinematic_region import derived_regions
+
+        kinematic = derived_regions(self.schedule, self.robot)
+        if name == "kinematic":
+            return kinematic
+        regions = []
+        for index, (region, box) in enumerate(
+            zip(kinematic, gait_boxes(self.schedule, nominal_com_height, kinematic), strict=True)
+        ):
+            gated = _intersect(region, box)
+            if gated is None or self._static_margin(index, gated) < self.margin_lower_bound + 1.0:
+                regions.append(region)
+                self.region_notes.append(f"phase {index}: kinematic region alone")
+            else:
+                regions.append(gated)
+        if name == "derived-ellipsoid":
+            regions = [ComEllipsoid.inscribed_in_polytope(p) for p in regions]
+        return regions
 
     @property
     def is_ellipsoidal(self) -> bool:
@@ -319,28 +419,11 @@ class CwcPlanner:
                     cause="final CoM outside its region",
                 )
 
-    def _check_phases_statically(self) -> None:
-        """Per phase, an LP: can the contacts hold the robot at rest with the CoM in the region?"""
-        schedule = self.schedule
-        for k, phase in enumerate(schedule.phases):
-            best = self._static_margin(k)
-            if best < self.margin_lower_bound:
-                knot = int(schedule.knots_of_phase(k)[0]) if len(schedule.knots_of_phase(k)) else -1
-                raise PlanningError(
-                    f"phase {k} ({phase.describe()}), first knot {knot}: no CoM position in the "
-                    f"phase's CoM region lets the contacts hold the robot's weight even at rest "
-                    f"(best static CWC margin {best:.3g} < {self.margin_lower_bound}). Likely "
-                    f"cause: {self._static_cause(k)}.",
-                    phase=k,
-                    knot=knot,
-                    cause=self._static_cause(k),
-                )
-
-    def _static_margin(self, phase_index: int) -> float:
+    def _static_margin(self, phase_index: int, region=None) -> float:
         """Max over r in the region of the margin of the static wrench [-m g; -r × m g] (an LP)."""
         from scipy.optimize import linprog
 
-        region = self.regions[phase_index]
+        region = self.regions[phase_index] if region is None else region
         if isinstance(region, ComEllipsoid):  # optimistic: blame only what surely fails
             region = region.bounding_box()
         cone = self.cones[phase_index]
@@ -399,13 +482,11 @@ class CwcPlanner:
     def _diagnose(self, boundary, weights, backend, raw_status) -> PlanningError:
         """Explain an infeasible schedule, naming its first phase and knot.
 
-        First an LP per phase (can the contacts hold the robot at rest with the CoM in the
-        region?), then the first violated knot of the least-violating (relaxed) plan.
+        The least-violating (relaxed) plan gives the violated knots; an LP per violated phase (can
+        its contacts hold the robot at rest with the CoM in its region?) finds a static root cause
+        (friction too low, region away from the stance), reported with its first knot; otherwise
+        the first violated knot is reported with a timing (dynamic) cause.
         """
-        try:
-            self._check_phases_statically()
-        except PlanningError as error:
-            return error
         problem = self.problem(boundary, weights, relax=True)
         solution = backend.solve(problem.qp())
         fallback = DEFAULT_SOCP_SOLVER if self.is_ellipsoidal else DEFAULT_SOLVER
@@ -425,18 +506,32 @@ class CwcPlanner:
                 cause="solver",
             )
         first = violations[0]
+        # a violated phase that cannot even hold the robot at rest is the root cause
+        for phase_index in dict.fromkeys(v.phase for v in violations):
+            if self._static_margin(phase_index) < self.margin_lower_bound:
+                first = next(v for v in violations if v.phase == phase_index)
+                break
         phase = self.schedule.phases[first.phase]
-        cause = (
-            "timing too short: the CoM cannot reach the next phase's region in time"
-            if first.kind == "com_region"
-            else "timing too short or friction too low: the wrench needed to move between the "
-            "phases leaves the contact wrench cone"
-        )
+        static = self._static_margin(first.phase)
+        if static < self.margin_lower_bound:
+            cause = self._static_cause(first.phase)
+            detail = (
+                f"no CoM position in the phase's region lets its contacts hold the robot "
+                f"even at rest (best static CWC margin {static:.3g})"
+            )
+        else:
+            cause = (
+                "timing too short: the CoM cannot reach the next phase's region in time"
+                if first.kind == "com_region"
+                else "timing too short or friction too low: the wrench needed to move between "
+                "the phases leaves the contact wrench cone"
+            )
+            detail = "the phase can hold the robot at rest, so the transitions are too fast"
         return PlanningError(
             f"infeasible schedule: knot {first.knot} in phase {first.phase} "
             f"({phase.describe()}) violates its {first.kind.replace('_', ' ')} constraint by "
-            f"{first.amount:.3g} in the least-violating plan ({len(violations)} knots violate). "
-            f"Likely cause: {cause}. Solver status: {raw_status}.",
+            f"{first.amount:.3g} in the least-violating plan ({len(violations)} knots violate); "
+            f"{detail}. Likely cause: {cause}. Solver status: {raw_status}.",
             phase=first.phase,
             knot=first.knot,
             cause=cause,

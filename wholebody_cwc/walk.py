@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .contact_schedule import ContactSchedule, GaitTiming
-from .cwc_planner import DEFAULT_SOLVER, CwcPlanner
+from .cwc_planner import CwcPlanner
 from .cwc_problem import BoundaryConditions
 from .exceptions import InvalidInputError
 from .humanoid import Humanoid
@@ -141,8 +141,8 @@ def run_walk(
     terrain: str = "flat",
     steps: int | None = None,
     planner: str = "cwc",
-    region: str = "paper-box",
-    solver: str = DEFAULT_SOLVER,
+    region: str | None = None,
+    solver: str | None = None,
     out: str | Path | None = "out/walk",
     html: bool = True,
     progress: bool = True,
@@ -154,8 +154,11 @@ def run_walk(
         terrain: ``flat``, ``tilted`` or ``stairs``.
         steps: Number of footsteps (flat default 6; other terrains: all their footholds).
         planner: ``cwc`` or ``zmp``.
-        region: CoM region of the CWC planner (``paper-box``).
-        solver: QP backend of the CWC planner.
+        region: CoM region of the CWC planner (a name of ``cwc_planner.REGION_NAMES``); None:
+            ``derived``, but ``kinematic`` on the tilted course (its feet are 0.4 m apart on
+            blocks of different heights, where the derived region's gait boxes over-constrain
+            the transitions).
+        solver: QP backend of the CWC planner (None: its default for the region kind).
         out: Output folder, or None to write nothing.
         html: Write the Meshcat animation (loads meshes, the slowest stage).
         progress: Progress bar over the tracking.
@@ -192,6 +195,8 @@ def run_walk(
     initial_com = humanoid.nominal_com + 0.5 * (left.center + right.center) - nominal_middle
     lap("loading")
 
+    if region is None:
+        region = "kinematic" if terrain == "tilted" else "derived"
     if planner == "cwc":
         cwc = CwcPlanner(
             schedule,
@@ -265,7 +270,7 @@ def _export_html(humanoid, plan, terrain, evaluation, motion, path: Path) -> Pat
         overlay, forces = _overlay(plan, terrain, evaluation, motion)
         viewer.add_overlay(overlay)
         middle = plan.r.mean(axis=0)
-        viewer.set_camera(position=middle + [0.6, -3.2, 0.9], target=middle + [0, 0, -0.3])
+        viewer.set_camera(position=middle + [0.5, -2.4, 0.5], target=middle + [0, 0, -0.3])
         viewer.animate(motion.t, motion.q, overlay_forces=forces, fps=30)
         return viewer.save_html(path)
     finally:
