@@ -1,4 +1,4 @@
-"""Command line: ``wholebody-cwc {walk,plan,info,bench}`` (``walk`` when no command is given)."""
+"""Command line: ``wholebody-cwc {walk,plan,compare,regions,info,bench}`` (default: ``walk``)."""
 
 from __future__ import annotations
 
@@ -90,6 +90,25 @@ def _walk(args) -> int:
     return 0
 
 
+def _regions(args) -> int:
+    from .kinematic_region import load_foot_regions, regenerate_regions
+
+    path = regenerate_regions(args.robot, seed=args.seed, n_samples=args.samples, progress=True)
+    for region in load_foot_regions(args.robot, path).values():
+        print(region.summary())
+    print(f"wrote {path}")
+    return 0
+
+
+def _compare(args) -> int:
+    from .experiments import format_summary, run_comparison
+
+    summary = run_comparison(args.scenario, args.out, progress=True)
+    print(format_summary(summary))
+    print(f"wrote {args.out}")
+    return 0
+
+
 def _bench(args) -> int:
     from .benchmark import SCALING_KNOTS, format_table, run_benchmarks, save_json
 
@@ -102,7 +121,7 @@ def _bench(args) -> int:
     return 0
 
 
-REGIONS = ["paper-box", "paper-ellipsoid"]
+REGIONS = ["derived", "derived-ellipsoid", "kinematic", "paper-box", "paper-ellipsoid"]
 SOLVER_HELP = "QP backend: piqp, proxsuite, clarabel (default: piqp; clarabel for ellipsoids)"
 
 
@@ -134,9 +153,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     walk.add_argument(
         "--region",
-        default="paper-box",
+        default=None,
         choices=REGIONS,
-        help="CoM region of the CWC planner (default: paper-box)",
+        help="CoM region of the CWC planner (default: derived; kinematic on the tilted course)",
     )
     walk.add_argument("--solver", default=None, help=SOLVER_HELP)
     walk.add_argument(
@@ -157,9 +176,10 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--solver", default=None, help=SOLVER_HELP)
     plan.add_argument(
         "--region",
-        default="paper-box",
+        default="derived",
         choices=REGIONS,
-        help="CoM admissible region (default: paper-box)",
+        help="CoM admissible region (default: derived from the kinematics; paper-box and "
+        "paper-ellipsoid reproduce the paper)",
     )
     plan.add_argument(
         "--out",
@@ -168,6 +188,28 @@ def build_parser() -> argparse.ArgumentParser:
         help="plan file to write (default: out/plan.json)",
     )
     plan.set_defaults(func=_plan)
+
+    compare = sub.add_parser(
+        "compare", help="the paper's experiment: every planner, figures, table"
+    )
+    compare.add_argument(
+        "--scenario",
+        default="paper-flat",
+        choices=["paper-flat", "paper-tilted"],
+        help="scenario (default: paper-flat)",
+    )
+    compare.add_argument(
+        "--out", type=Path, default=Path("out/compare"), help="output folder (default: out/compare)"
+    )
+    compare.set_defaults(func=_compare)
+
+    regions = sub.add_parser("regions", help="regenerate a robot's kinematic CoM-region cache")
+    regions.add_argument("--robot", default="talos", help="robot name (default: talos)")
+    regions.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    regions.add_argument(
+        "--samples", type=int, default=300, help="IK check points per foot (default 300)"
+    )
+    regions.set_defaults(func=_regions)
 
     info = sub.add_parser("info", help="robot summary and its double-support wrench cone")
     info.add_argument("--robot", default="talos", help="robot name (default: talos)")
