@@ -10,7 +10,6 @@ import json
 import os
 import platform
 import statistics
-import time
 from pathlib import Path
 
 from .cwc_planner import DEFAULT_SOLVER, CwcPlanner
@@ -44,11 +43,9 @@ def _run_backend(case: str, planner: CwcPlanner, boundary, solver: str, repeat: 
     solve, build, plan = [], [], None
     for _ in range(repeat):
         planner._problems.clear()  # measure the build too
-        start = time.perf_counter()
         plan = planner.plan(boundary, solver=solver)
-        total = time.perf_counter() - start
         solve.append(plan.solver["solve_time_s"])
-        build.append(total - plan.solver["solve_time_s"])
+        build.append(plan.solver["build_time_s"])  # QP assembly (eqs. 10-18, 23)
     return {
         "case": case,
         "solver": solver,
@@ -99,16 +96,20 @@ def run_benchmarks(
     robot = Humanoid.from_name("talos")
     weights = CwcWeights()
     scenario = paper_flat(robot)
-    tasks = [("paper-flat", solver) for solver in solvers]
+    # (case, region, solver): the paper's QP and SOCP on paper-flat, then the scaling sweep
+    tasks = [("paper-flat", "paper-box", solver) for solver in solvers]
     if cvxpy:
-        tasks.append(("paper-flat", "cvxpy-clarabel"))
-    tasks += [(f"scaling-{n}", DEFAULT_SOLVER) for n in scaling]
+        tasks.append(("paper-flat", "paper-box", "cvxpy-clarabel"))
+    tasks.append(("paper-flat-ellipsoid", "paper-ellipsoid", "clarabel"))
+    if cvxpy:
+        tasks.append(("paper-flat-ellipsoid", "paper-ellipsoid", "cvxpy-clarabel"))
+    tasks += [(f"scaling-{n}", "paper-box", DEFAULT_SOLVER) for n in scaling]
     rows = []
-    reference = None
+    references: dict[str, dict] = {}
     bar = tqdm(tasks, desc="bench", disable=not progress)
-    for case, solver in bar:
+    for case, region, solver in bar:
         bar.set_postfix_str(f"{case} {solver}")
-        if case == "paper-flat":
+        if case.startswith("paper-flat"):
             schedule, initial = scenario.schedule, scenario.initial_com
         else:
             walk = scaling_walk(int(case.split("-")[1]), robot)
@@ -117,40 +118,38 @@ def run_benchmarks(
             schedule,
             robot.mass,
             robot.name,
+            regions=region,
             nominal_com_height=robot.nominal_com_height,
-            regions="paper-box",
         )
         boundary = BoundaryConditions(initial_com=initial)
         if solver == "cvxpy-clarabel":
-            if reference is None:
-                reference = planner.plan(boundary, weights).to_dict()
-            rows.append(_run_cvxpy(case, reference, repeat))
-        else:
-            runs = 1 if solver == "proxsuite" else repeat
-            try:
-                row = _run_backend(case, planner, boundary, solver, runs)
-            except Exception as error:  # a failing backend is a result, not a crash
-                row = {
-                    "case": case,
-                    "solver": solver,
-                    "knots": schedule.n_knots,
-                    "n_variables": None,
-                    "n_constraints": None,
-                    "build_time_s": None,
-                    "solve_time_s": None,
-                    "objective": None,
-                    "status": f"error: {error}",
-                }
-            rows.append(row)
-            if case == "paper-flat" and solver == DEFAULT_SOLVER and reference is None:
-                reference = planner.plan(boundary, weights).to_dict()
+            if case not in references:
+                references[case] = planner.plan(boundary, weights).to_dict()
+            rows.append(_run_cvxpy(case, references[case], repeat))
+            continue
+        runs = 1 if solver == "proxsuite" else repeat
+        try:
+            row = _run_backend(case, planner, boundary, solver, runs)
+        except Exception as error:  # a failing backend is a result, not a crash
+            row = {
+                "case": case,
+                "solver": solver,
+                "knots": schedule.n_knots,
+                "n_variables": None,
+                "n_constraints": None,
+                "build_time_s": None,
+                "solve_time_s": None,
+                "objective": None,
+                "status": f"error: {error}",
+            }
+        rows.append(row)
     return {"machine": machine_info(), "rows": rows}
 
 
 def format_table(result: dict) -> str:
     """The benchmark rows as a text table."""
     header = (
-        f"{'case':<14}{'solver':<16}{'knots':>6}{'vars':>8}{'rows':>8}{'build s':>9}"
+        f"{'case':<22}{'solver':<16}{'knots':>6}{'vars':>8}{'rows':>8}{'build s':>9}"
         f"{'solve s':>9}{'iter':>6}  {'objective':>14}  status"
     )
     lines = [header, "-" * len(header)]
@@ -160,7 +159,7 @@ def format_table(result: dict) -> str:
             return format(value, spec) if isinstance(value, (int, float)) else f"{'-':>{spec[1:]}}"
 
         lines.append(
-            f"{row['case']:<14}{row['solver']:<16}{row['knots']:>6}"
+            f"{row['case']:<22}{row['solver']:<16}{row['knots']:>6}"
             f"{fmt(row.get('n_variables'), '>8')}{fmt(row.get('n_constraints'), '>8')}"
             f"{fmt(row.get('build_time_s'), '>9.3f')}{fmt(row.get('solve_time_s'), '>9.3f')}"
             f"{fmt(row.get('iterations'), '>6')}  {fmt(row.get('objective'), '>14.6f')}  "
