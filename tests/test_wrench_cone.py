@@ -308,3 +308,20 @@ def test_nearly_parallel_soles_still_give_a_valid_cone():
     right = flat("r", -0.25, -0.1875, mu=30.0, yaw=0.0078125)
     cone = ContactWrenchCone.from_contacts([left, right])
     assert_generators_inside_and_facets_tight(cone)
+
+
+@pytest.mark.parametrize("yaw", [1e-8, 1e-6, 1e-4, 1e-2])
+def test_nearly_parallel_soles_zmp_criterion(yaw):
+    """cdd's floating point alone returns 2-171 wrong facets here; the cross-check fixes it."""
+    left, right = flat("l", 0.1, 0.1, mu=1.0), flat("r", 0.0, -0.1, mu=1.0, yaw=yaw)
+    cone = ContactWrenchCone.from_contacts([left, right])
+    assert np.max(cone.facets @ cone.generators) <= 1e-9
+    corners = np.vstack([left.points, right.points])[:, :2]
+    hull = ConvexHull(corners)
+    rng = np.random.default_rng(3)
+    for zmp in rng.uniform([-0.3, -0.3], [0.4, 0.3], size=(200, 2)):
+        distance = np.max(hull.equations[:, :2] @ zmp + hull.equations[:, 2])
+        if abs(distance) < 2e-3:
+            continue
+        wrench = np.concatenate([[0, 0, 100.0], np.cross([*zmp, 0.0], [0, 0, 100.0])])
+        assert cone.contains(wrench, tolerance=1e-7) == (distance < 0)

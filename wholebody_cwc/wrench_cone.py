@@ -47,62 +47,71 @@ def cone_generators(
 
 
 def facets_from_generators(generators: np.ndarray) -> np.ndarray:
-    """H-representation ``{w | A w <= 0}`` of ``ConvexCone(generators)`` (eqs. 2-3) by cdd.
+    """H-representation ``{w | A w <= 0}`` of ``ConvexCone(generators)`` (eqs. 2-3).
 
-    Equality constraints returned by cdd (when the generators do not span R^6) are written as two
-    opposite inequalities. Rows are normalized to unit length (Sec. II-A). cdd works in floating
-    point here: on a numerical inconsistency it is retried with other row orders and with
-    unit-normalized generators, and every answer is checked (all generators inside).
+    The double description method (pycddlib) gives the facets; equality constraints (generators
+    spanning less than R^6) become two opposite inequalities; rows have unit length (Sec. II-A).
+    pycddlib-standalone works in floating point only, and on nearly degenerate cones (two soles
+    a fraction of a degree apart in yaw) it returns wrong answers without an error: 2 "facets"
+    instead of 140 for soles 1e-6 rad apart, 171 instead of 172 at 0.01 rad (tested). So the
+    answer is always cross-checked with Qhull's hull of a 5-D section of the cone
+    (:func:`_facets_by_qhull`): every row of either method that all generators satisfy (a valid
+    supporting half-space) is kept, duplicates removed. Extra valid rows change neither the cone
+    (it is contained in each) nor the margin of eq. 8 (a ball inside the cone is inside every
+    valid half-space), and a facet missed by one method is supplied by the other.
 
     Args:
         generators: (6, G) cone generators.
 
     Returns:
-        (n_f, 6) facet normals a_k with unit norm.
-
-    When cdd fails on every attempt (nearly degenerate cones, e.g. two soles a fraction of a degree
-    apart in yaw), the facets are taken from Qhull's hull of a 5-D section of the cone instead.
+        (n_f, 6) unit normals a_k.
 
     Raises:
-        GeometryError: the cone is not pointed or is degenerate.
+        GeometryError: neither method produced a valid facet (degenerate or non-pointed cone).
     """
+    scale = np.linalg.norm(generators, axis=0)
+    unit = generators / scale
+    errors: list[str] = []
+    rows = [_facets_by_cdd(unit, errors)]
+    try:
+        rows.append(_facets_by_qhull(unit, errors))
+    except GeometryError as error:
+        errors.append(str(error))
+    candidates = np.vstack([r for r in rows if len(r)]) if any(len(r) for r in rows) else None
+    if candidates is None:
+        raise GeometryError(f"no facet found for the contact wrench cone: {'; '.join(errors)}")
+    valid = candidates[np.max(candidates @ unit, axis=1) <= 1e-9]
+    if len(valid) == 0:
+        raise GeometryError(f"no valid facet found for the contact wrench cone: {errors}")
+    return _unique_rows(valid)
+
+
+def _unique_rows(rows: np.ndarray, decimals: int = 8) -> np.ndarray:
+    """Rows without duplicates (unit rows compared at ``decimals`` decimals)."""
+    _, index = np.unique(np.round(rows, decimals) + 0.0, axis=0, return_index=True)
+    return rows[np.sort(index)]
+
+
+def _facets_by_cdd(unit_generators: np.ndarray, errors: list[str]) -> np.ndarray:
+    """Facet normals from cdd's double description (floating point), or (0, 6) on failure."""
     import cdd
 
-    scale = np.linalg.norm(generators, axis=0)
-    attempts = [
-        (generators, None),
-        (generators, cdd.RowOrderType.LEX_MIN),
-        (generators / scale, None),
-        (generators / scale, cdd.RowOrderType.LEX_MIN),
-        (generators, cdd.RowOrderType.RANDOM_ROW),
-    ]
-    errors = []
-    for candidate, order in attempts:
-        rows = np.hstack([np.zeros((candidate.shape[1], 1)), candidate.T])
-        try:
-            matrix = cdd.matrix_from_array(rows.tolist(), rep_type=cdd.RepType.GENERATOR)
-            if order is None:
-                polyhedron = cdd.polyhedron_from_matrix(matrix)
-            else:
-                polyhedron = cdd.polyhedron_from_matrix(matrix, row_order=order)
-        except RuntimeError as error:
-            errors.append(str(error).strip())
-            continue
-        inequalities = cdd.copy_inequalities(polyhedron)
-        array = np.array(inequalities.array, dtype=float).reshape(-1, 7)
-        # cdd rows [b, c] mean b + c.w >= 0; the cone has b = 0, so A = -c.
-        normals = -array[:, 1:]
-        linearity = sorted(inequalities.lin_set)
-        if linearity:
-            normals = np.vstack([normals, -normals[linearity]])
-        norms = np.linalg.norm(normals, axis=1)
-        normals = normals[norms > 1e-12] / norms[norms > 1e-12, None]
-        if len(normals) and np.max(normals @ (generators / scale)) <= 1e-7:
-            return normals
-        errors.append("result failed the check (a generator outside the cone)")
-    # cdd's floating-point arithmetic breaks on nearly degenerate cones (two soles a fraction of a
-    # degree apart in yaw); Qhull's facet merging is robust there.
-    return _facets_by_qhull(generators / scale, errors)
+    rows = np.hstack([np.zeros((unit_generators.shape[1], 1)), unit_generators.T])
+    try:
+        matrix = cdd.matrix_from_array(rows.tolist(), rep_type=cdd.RepType.GENERATOR)
+        polyhedron = cdd.polyhedron_from_matrix(matrix)
+    except RuntimeError as error:  # "Numerical inconsistency is found"
+        errors.append(str(error).strip())
+        return np.zeros((0, 6))
+    inequalities = cdd.copy_inequalities(polyhedron)
+    array = np.array(inequalities.array, dtype=float).reshape(-1, 7)
+    # cdd rows [b, c] mean b + c.w >= 0; the cone has b = 0, so A = -c.
+    normals = -array[:, 1:]
+    linearity = sorted(inequalities.lin_set)
+    if linearity:
+        normals = np.vstack([normals, -normals[linearity]])
+    norms = np.linalg.norm(normals, axis=1)
+    return normals[norms > 1e-12] / norms[norms > 1e-12, None]
 
 
 def _facets_by_qhull(unit_generators: np.ndarray, errors: list[str]) -> np.ndarray:
@@ -142,11 +151,7 @@ def _facets_by_qhull(unit_generators: np.ndarray, errors: list[str]) -> np.ndarr
         ) from error
     facets = hull.equations[:, :5] @ basis.T + hull.equations[:, 5:6] * direction
     facets /= np.linalg.norm(facets, axis=1, keepdims=True)
-    unique: list[np.ndarray] = []
-    for row in facets:
-        if not any(np.linalg.norm(row - kept) < 1e-9 for kept in unique):
-            unique.append(row)
-    return np.array(unique)
+    return _unique_rows(facets)
 
 
 @dataclass(frozen=True)
