@@ -54,24 +54,23 @@ class ComPolytope:
 
     @classmethod
     def from_halfspaces(cls, a, b) -> ComPolytope:
-        """Polytope ``{r | a r <= b}``; vertices by cdd (H → V).
+        """Polytope ``{r | a r <= b}``; vertices by cdd (H → V), cross-checked with Qhull.
+
+        cdd's floating-point pivoting can drop degenerate vertices when the origin is far from
+        the polytope; :func:`wholebody_cwc.kinematic_region.vertices_from_halfspaces` moves the
+        origin inside and checks the volume against Qhull's halfspace intersection.
 
         Raises:
             GeometryError: the polytope is empty or unbounded.
         """
-        import cdd
+        from .kinematic_region import vertices_from_halfspaces
 
         a = np.asarray(a, float)
         b = np.asarray(b, float)
-        matrix = cdd.matrix_from_array(
-            np.hstack([b[:, None], -a]).tolist(), rep_type=cdd.RepType.INEQUALITY
-        )
-        generators = np.array(cdd.copy_generators(cdd.polyhedron_from_matrix(matrix)).array)
-        if generators.size == 0:
+        vertices = vertices_from_halfspaces(a, b)
+        if len(vertices) == 0:
             raise GeometryError("the CoM region {r | A r <= b} is empty.")
-        if np.any(np.abs(generators[:, 0]) < 0.5):
-            raise GeometryError("the CoM region {r | A r <= b} is unbounded (it has rays).")
-        return cls(a, b, generators[:, 1:] / generators[:, :1])
+        return cls(a, b, vertices)
 
     def contains(self, point, tolerance: float = 1e-9) -> bool:
         """Whether ``point`` (3,) [m] satisfies ``A r <= b + tolerance``."""
