@@ -361,3 +361,25 @@ def test_literal_eq22_reaches_the_same_optimum(ellipsoid_plan, tmp_path):
     reference = solve_reference(data)
     assert reference["objective"] == pytest.approx(plan.solver["objective"], rel=1e-6)
     np.testing.assert_allclose(reference["values"]["r"], plan.r, atol=1e-5)
+
+
+@pytest.mark.parametrize("regions", ["derived", "derived-ellipsoid"])
+def test_derived_region_plans_are_consistent(talos, regions):
+    """Issue 4: plans with kinematic regions pass the centroidal-consistency checks."""
+    left, right, steps = flat_walk_footsteps(talos, 2, 0.2)
+    schedule = ContactSchedule.from_footsteps(left, right, steps, TIMING)
+    planner = CwcPlanner(schedule, talos.mass, "talos", regions=regions,
+                         nominal_com_height=talos.nominal_com_height)
+    plan = planner.plan(BoundaryConditions(initial_com=talos.nominal_com))
+    assert np.all(plan.integration_residuals() <= 1e-8)
+    assert np.all(plan.s >= plan.k_G_l1 - 1e-6)
+    for i in range(plan.n_knots):
+        region = planner.regions[plan.phase[i]]
+        assert region.contains(plan.r[i], 1e-6)
+        cone = planner.cones[plan.phase[i]]
+        _, residual = nnls(cone.generators, plan.wrench[i], maxiter=10000)
+        assert residual <= 1e-6 * np.linalg.norm(plan.wrench[i])
+        assert cone.margin(plan.wrench[i], plan.disturbance_points[i]) == pytest.approx(
+            plan.margin[i], rel=1e-5, abs=1e-5)
+    np.testing.assert_allclose(plan.r[0], talos.nominal_com, atol=1e-7)
+    np.testing.assert_allclose(plan.rd[-1], 0.0, atol=1e-7)
