@@ -74,14 +74,113 @@ class WalkResult:
         return "\n".join(lines)
 
 
-def make_terrain(name: str):
-    """Terrain by name: ``flat`` (μ = 1), ``tilted`` (the paper's course, μ = 0.4), ``stairs``."""
+#: The paper's tilted course (:meth:`Terrain.tilted_course` defaults: 0.4 m blocks, 0.15 m layers,
+#: 15 deg tilts) is sized for Talos: nominal CoM height 0.877 m, ankle roll range ±30 deg.
+PAPER_COURSE_COM_HEIGHT = 0.877
+PAPER_COURSE_TILT_DEG = 15.0
+#: Measured tilted courses of the registry robots: name → (scale of the paper course's lengths,
+#: tilt [deg]); see :func:`tilted_course_size` for how G1's was found.
+MEASURED_TILTED_COURSES = {"talos": (1.0, 15.0), "g1": (0.5, 3.0)}
+
+
+def ankle_roll_limit_deg(robot: Humanoid) -> float | None:
+    """Smallest ankle-roll limit of the robot's two legs [deg] (None if it has no ankle roll).
+
+    The ankle-roll joint of a leg: the 1-DoF joint closest to the sole (on the sole frame's
+    kinematic chain) whose axis, at the nominal posture, lies within 25 deg of the sole's x axis.
+    Its limit is the smaller of ``-lower`` and ``upper``.
+    """
+    import pinocchio as pin
+
+    model = robot.model
+    data = model.createData()
+    q = robot.q_nominal
+    pin.computeJointJacobians(model, data, q)
+    pin.framesForwardKinematics(model, data, q)
+    limits = []
+    for foot in ("left", "right"):
+        frame = robot.frame_id(robot.sole_frame(foot))
+        sole_x = data.oMf[frame].rotation[:, 0]
+        for joint in reversed(list(model.supports[model.frames[frame].parentJoint])):
+            if model.joints[joint].nq != 1 or model.joints[joint].nv != 1:
+                continue
+            jacobian = pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)
+            axis = jacobian[3:, model.joints[joint].idx_v]
+            norm = float(np.linalg.norm(axis))
+            if norm > 0 and abs(axis @ sole_x) > np.cos(np.radians(25.0)) * norm:
+                index = model.joints[joint].idx_q
+                limits.append(
+                    min(-model.lowerPositionLimit[index], model.upperPositionLimit[index])
+                )
+                break
+    return float(np.degrees(min(limits))) if limits else None
+
+
+def tilted_course_size(robot: Humanoid | None) -> tuple[float, float]:
+    """``(scale, tilt_deg)`` of the tilted course for ``robot``.
+
+    The course's lengths (block size, layer height, start, drawn block thickness) are the paper's
+    times ``scale``; every face is tilted by ``tilt_deg``.
+
+    * Talos (and ``robot=None``): the paper's course, ``(1.0, 15.0)``.
+    * Other robots not in :data:`MEASURED_TILTED_COURSES`, a first guess: sizes scaled by the
+      nominal CoM height ratio ``h / 0.877`` (at most 1, to the hundredth) and the tilt at most
+      half the robot's ankle-roll range (Talos: 15 deg of ±30 deg), the paper's 15 deg otherwise.
+    * G1 (h = 0.676 m, legs ~0.6 m, ankle roll ±15 deg, 0.17 x 0.05 m soles), measured:
+      ``(0.5, 3.0)``: 0.2 m blocks, 0.075 m layers, 3 deg tilts. On the first-guess course
+      (scale 0.77: 0.31 m blocks, 0.116 m layers, 7.5 deg) the stance soles' kinematic CoM
+      regions do not intersect in the double supports between rows (phase 2: 0.9 mm thin;
+      phases 10 and 14: 19 and 30 mm apart): G1's nominal legs are nearly straight (hip-ankle
+      0.628 m of at most 0.656 m; Talos 0.641 of 0.705 m), so its CoM reach is ~0.6 of Talos's,
+      not 0.77. At scale 0.6 (0.24 m blocks) they intersect only from ~5 deg on, and the plans
+      track 6 mm (7.5 deg) to 18 mm (10 deg) off, or not at all (15 deg: infeasible IK step in
+      phase 7). At scale 0.5 (0.2 m blocks; the smallest square the sole fits on with 1 cm
+      margins is 0.19 m) the regions are at least 15 mm thick at any tilt, and the CWC plan
+      (``kinematic`` region) tracks within 0.4 mm up to 3.5 deg, 0.85 mm at 4 deg, 1.2-1.4 mm at
+      5 deg, ~11 mm at 7.5 deg (scale 0.55 at 3 deg: 1.2 mm). So the limit is not the ankle-roll
+      range but the tracking of the plan's angular momentum: on tilted soles the CWC plan needs
+      more of it (|k_G| up to 10 kg m^2/s at 7.5 deg, 2 on flat blocks), which the 100 Hz
+      whole-body tracker reproduces only with abrupt arm and waist motion whose linearization
+      errors exceed 1 mm (without the momentum task, scale 0.6 at 15 deg tracks within 0.2 mm;
+      at 400 Hz, 7.5 deg within 0.6 mm). 3 deg keeps a margin to the bar.
+    """
+    if robot is None:
+        return MEASURED_TILTED_COURSES["talos"]
+    if robot.name in MEASURED_TILTED_COURSES:
+        return MEASURED_TILTED_COURSES[robot.name]
+    scale = min(1.0, round(robot.nominal_com_height / PAPER_COURSE_COM_HEIGHT, 2))
+    roll = ankle_roll_limit_deg(robot)
+    tilt = PAPER_COURSE_TILT_DEG
+    if roll is not None:
+        tilt = min(tilt, round(0.5 * roll, 1))
+    return scale, tilt
+
+
+def make_terrain(name: str, robot: Humanoid | str | None = None):
+    """Terrain by name: ``flat`` (μ = 1), ``tilted`` (μ = 0.4), ``stairs``.
+
+    ``tilted`` is the paper's course (Talos-size) scaled to ``robot`` by
+    :func:`tilted_course_size` (``robot=None``: the paper's course): block size, layer height,
+    start and block thickness times the scale, faces tilted by the robot's tilt (G1: 0.2 m blocks,
+    0.075 m layers, 3 deg). Friction, rows and levels are the paper's.
+    """
     from .terrain import Terrain
 
     if name == "flat":
         return Terrain.flat(mu=1.0)
     if name == "tilted":
-        return Terrain.tilted_course()
+        if isinstance(robot, str):
+            robot = Humanoid.from_name(robot)
+        scale, tilt = tilted_course_size(robot)
+        if scale == 1.0 and tilt == PAPER_COURSE_TILT_DEG:
+            return Terrain.tilted_course()
+        return Terrain.tilted_course(
+            block_size=0.4 * scale,
+            layer_height=0.15 * scale,
+            start_x=0.2 * scale,
+            block_thickness=0.15 * scale,
+            tilt_deg=tilt,
+        )
     if name == "stairs":
         return Terrain.stairs()
     raise InvalidInputError(f"unknown terrain {name!r}; choose one of {', '.join(TERRAINS)}.")
@@ -151,11 +250,12 @@ def run_walk(
 
     Args:
         robot: Registry name (``talos``, ``g1``) or a :class:`Humanoid`.
-        terrain: ``flat``, ``tilted`` or ``stairs``.
+        terrain: ``flat``, ``tilted`` (scaled to the robot, see :func:`make_terrain`) or
+            ``stairs``.
         steps: Number of footsteps (flat default 6; other terrains: all their footholds).
         planner: ``cwc`` or ``zmp``.
         region: CoM region of the CWC planner (a name of ``cwc_planner.REGION_NAMES``); None:
-            ``derived``, but ``kinematic`` on the tilted course (its feet are 0.4 m apart on
+            ``derived``, but ``kinematic`` on the tilted course (its feet are a block apart on
             blocks of different heights, where the derived region's gait boxes over-constrain
             the transitions).
         solver: QP backend of the CWC planner (None: its default for the region kind).
@@ -183,7 +283,7 @@ def run_walk(
         clock = now
 
     humanoid = robot if isinstance(robot, Humanoid) else Humanoid.from_name(robot)
-    ground = make_terrain(terrain)
+    ground = make_terrain(terrain, humanoid)
     if steps is None and terrain == "flat":
         steps = DEFAULT_FLAT_STEPS
     left, right, footsteps = footsteps_for_terrain(ground, humanoid, steps)

@@ -7,13 +7,30 @@ footsteps as usual: held at the stance sole's centre in single support, moved li
 stance sole to the next across double support (from / to the middle of the feet in the first and
 last double support).
 
-On tilted or raised terrain, a ZMP planner user keeps the CoM a constant height h above the
-stance surfaces: ``z(t) = h + z_ref(t)`` where ``z_ref`` is the height of the ZMP reference point,
-blended with a quintic smoothstep across each double support (so r̈_z is continuous and
-bounded), and plans the horizontal CoM with the LIPM of height h. The plan's angular momentum is
-the LIPM's (``k_G = 0``, so ``k_O = m r × ṙ`` and ``k̇_O = m r × r̈``), ``s = |k_G|_1 = 0``, and
-``margin`` is the *true* CWC margin (eq. 8) of the wrench the trajectory needs (eq. 4): negative
-where it leaves the cone (the feet would slide or tip).
+The CoM height. The LIPM assumes a constant height h of the CoM above the ZMP plane; on blocks
+and stairs a ZMP planner user has to choose what the height is measured from. Keeping it h above
+the ZMP reference point (the CoM climbing with the ZMP across each double support) is out of the
+legs' reach: at the end of the double support that steps onto a 0.15 m block, the CoM would be
+h above the block, 0.3 m ahead of the rear foot still on the ground, which Talos' rear leg cannot
+reach (PlaCo's QP is infeasible at t = 2.1 s on the tilted course). What a ZMP user does on such
+terrain, and what this baseline does, is keep the CoM h above the **lower** stance sole:
+
+* in double support, ``z(t) = h + min(z of the stance soles' centres)``, constant: the CoM shifts
+  over the new foothold at the height the rear (lower) leg holds, and a step down lowers the CoM
+  as soon as the lower foot lands;
+* in single support, the stance leg moves the CoM from the previous double support's height to
+  the next one's (quintic smoothstep over the single support, so ż and z̈ are zero at its ends and
+  r̈_z is continuous and bounded): stepping up, the stance leg lifts the body onto the block once
+  the rear foot has left the ground; stepping down, it lowers the body while the swing foot
+  reaches down.
+
+On flat ground the soles are at one height and the CoM keeps h above it, as with the ZMP
+reference point (to within the soles' sub-millimetre height differences). The
+horizontal CoM is planned with the LIPM of height h (constant-height assumption kept). The plan's
+angular momentum is the LIPM's (``k_G = 0``, so ``k_O = m r × ṙ`` and ``k̇_O = m r × r̈``),
+``s = |k_G|_1 = 0``, and ``margin`` is the *true* CWC margin (eq. 8) of the wrench the trajectory
+needs (eq. 4), vertical accelerations included: negative where it leaves the cone (the feet would
+slide or tip).
 """
 
 from __future__ import annotations
@@ -74,6 +91,27 @@ def _smooth_height(t: np.ndarray, breaks: np.ndarray, heights: np.ndarray):
     return z, zd, zdd
 
 
+def support_heights(schedule: ContactSchedule) -> tuple[np.ndarray, np.ndarray]:
+    """Breaks ``(t (K,), z (K,))`` of the CoM's support height: the lower stance sole [s, m].
+
+    Every double support holds the height of its lower stance sole's centre from its start to its
+    end; a single support blends from the previous double support's height to the next one's (the
+    breaks are the double supports' starts and ends, so :func:`_smooth_height` blends across the
+    single supports). A schedule without double support uses its single supports' stance soles.
+    """
+    phases = schedule.phases
+    anchors = [p for p in phases if p.kind == "double"] or list(phases)
+    times, heights = [], []
+    for phase in anchors:
+        low = min(float(c.center[2]) for c in phase.contacts)
+        for t in (phase.start, phase.end):
+            if times and t <= times[-1] + 1e-12:
+                continue  # adjacent anchors: the earlier one's height holds to the boundary
+            times.append(t)
+            heights.append(low)
+    return np.array(times), np.array(heights)
+
+
 def plan_zmp(
     schedule: ContactSchedule,
     mass: float,
@@ -92,7 +130,8 @@ def plan_zmp(
     Args:
         schedule: Contact schedule (knots and phases).
         mass: m [kg].
-        com_height: LIPM height h above the stance surfaces [m].
+        com_height: LIPM height h [m]: the CoM keeps h above the lower stance sole (see the
+            module docstring).
         robot: Robot name recorded in the plan.
         initial_com: Initial CoM [m]; its horizontal part starts the LIPM at rest (default: the
             first ZMP reference point, i.e. the middle of the feet).
@@ -112,7 +151,8 @@ def plan_zmp(
     start_xy = points[0, :2] if initial_com is None else np.asarray(initial_com, float)[:2]
     lipm = plan_zmp_trajectory(breaks, points[:, :2], com_height, schedule.t, start_xy,
                                gravity=float(-gravity[2]), weights=weights)
-    z, zd, zdd = _smooth_height(schedule.t, breaks, points[:, 2])
+    support_t, support_z = support_heights(schedule)
+    z, zd, zdd = _smooth_height(schedule.t, support_t, support_z)
     r = np.column_stack([lipm.com, z + com_height])
     rd = np.column_stack([lipm.com_velocity, zd])
     rdd = np.column_stack([lipm.com_acceleration, zdd])
@@ -163,6 +203,8 @@ def plan_zmp(
                 "n_variables": 0, "n_constraints": 0},
         extra={"zmp_reference": {"t": breaks.tolist(), "point": points.tolist()},
                "zmp": (lipm.zmp).tolist(), "com_height": com_height,
+               "com_height_reference": "lower stance sole",
+               "support_height": {"t": support_t.tolist(), "z": support_z.tolist()},
                "friction_pyramid": {"n_edges": n_edges, "kind": pyramid},
                "note": "margin is the true CWC margin of the needed wrench; s = |k_G|_1 = 0"},
     )

@@ -1,0 +1,96 @@
+"""The tilted course for each robot: G1 walks its scaled course, Talos tracks the ZMP baseline."""
+
+import numpy as np
+import pytest
+
+from wholebody_cwc.contact_schedule import ContactSchedule
+from wholebody_cwc.footstep_plan import footsteps_for_terrain
+from wholebody_cwc.humanoid import Humanoid
+from wholebody_cwc.terrain import Terrain
+from wholebody_cwc.walk import (
+    _timing,
+    ankle_roll_limit_deg,
+    make_terrain,
+    run_walk,
+    tilted_course_size,
+)
+from wholebody_cwc.zmp_baseline import support_heights
+
+BAR = 1e-3  # CoM and stance soles within 1 mm of the plan at every sample
+
+
+def test_talos_gets_the_paper_course_and_g1_a_half_size_one():
+    paper = Terrain.tilted_course()
+    for robot in (None, "talos"):
+        course = make_terrain("tilted", robot)
+        assert course.description == paper.description
+        for ours, theirs in zip(course.surfaces, paper.surfaces, strict=True):
+            np.testing.assert_array_equal(ours.position, theirs.position)
+            np.testing.assert_array_equal(ours.rotation, theirs.rotation)
+    g1 = make_terrain("tilted", "g1")
+    blocks = [s for s in g1.surfaces if s.name.startswith("block_")]
+    assert len(blocks) == 8
+    np.testing.assert_allclose([b.size for b in blocks], 0.2)
+    assert max(b.tilt_deg for b in blocks) == pytest.approx(3.0)
+    assert {round(float(b.position[2]), 6) for b in blocks} == {0.075, 0.15}
+    assert {s.mu for s in g1.surfaces} == {0.4}
+
+
+def test_first_guess_for_other_robots_uses_com_height_and_ankle_roll():
+    g1 = Humanoid.from_name("g1")
+    talos = Humanoid.from_name("talos")
+    assert ankle_roll_limit_deg(talos) == pytest.approx(30.0, abs=1e-3)
+    assert ankle_roll_limit_deg(g1) == pytest.approx(15.0, abs=1e-3)
+    assert tilted_course_size(talos) == (1.0, 15.0)
+
+    class Unlisted:  # a G1-like robot without a measured course
+        name = "unlisted"
+        nominal_com_height = g1.nominal_com_height
+        model, q_nominal = g1.model, g1.q_nominal
+        frame_id, sole_frame = g1.frame_id, g1.sole_frame
+
+    assert tilted_course_size(Unlisted()) == (0.77, 7.5)
+
+
+def test_g1_walks_its_tilted_course():
+    result = run_walk("g1", "tilted", out=None, progress=False)
+    assert result.plan.planner == "cwc"
+    assert result.plan.com_region["kind"] == "polytope"
+    assert len(result.schedule.phases) == 17
+    report = result.report
+    assert report.com_error_max <= BAR
+    assert report.stance_position_error_max <= BAR
+    assert report.stance_angle_error_max <= 0.5
+    assert report.joint_limit_violation_count == 0
+    assert not np.any(result.evaluation.friction_violation)
+
+
+def test_zmp_height_follows_the_lower_stance_sole():
+    talos = Humanoid.from_name("talos")
+    left, right, steps = footsteps_for_terrain(make_terrain("tilted", talos), talos)
+    schedule = ContactSchedule.from_footsteps(left, right, steps, _timing("tilted"))
+    times, heights = support_heights(schedule)
+    for phase in schedule.phases:
+        low = min(c.center[2] for c in phase.contacts)
+        if phase.kind == "double":
+            np.testing.assert_allclose(np.interp([phase.start, phase.end], times, heights), low)
+    # flat ground: one height
+    left, right, steps = footsteps_for_terrain(make_terrain("flat"), talos, 4)
+    flat = ContactSchedule.from_footsteps(left, right, steps, _timing("flat"))
+    np.testing.assert_array_equal(support_heights(flat)[1], 0.0)
+
+
+def test_talos_tracks_the_zmp_plan_on_the_tilted_course():
+    result = run_walk("talos", "tilted", planner="zmp", out=None, progress=False)
+    plan, report = result.plan, result.report
+    assert plan.planner == "zmp"
+    h = result.robot.nominal_com_height
+    for k, phase in enumerate(plan.phases):
+        if phase["kind"] == "double":
+            low = min(np.mean(c["points"], axis=0)[2] for c in phase["contacts"])
+            np.testing.assert_allclose(plan.r[plan.phase == k, 2], low + h, atol=1e-9)
+    assert report.com_error_max <= BAR
+    assert report.stance_position_error_max <= BAR
+    assert report.joint_limit_violation_count == 0
+    # the true CWC margin: the ZMP plan still leaves the cone on this course (the paper's claim)
+    assert plan.margin.min() < 0
