@@ -83,7 +83,10 @@ def _cdd_vertices(a: np.ndarray, b: np.ndarray, interior: np.ndarray | None = No
     matrix = cdd.matrix_from_array(
         np.hstack([shifted[:, None], -a]).tolist(), rep_type=cdd.RepType.INEQUALITY
     )
-    generators = np.array(cdd.copy_generators(cdd.polyhedron_from_matrix(matrix)).array)
+    try:
+        generators = np.array(cdd.copy_generators(cdd.polyhedron_from_matrix(matrix)).array)
+    except RuntimeError:  # cdd's float arithmetic: "Numerical inconsistency is found"
+        return _qhull_vertices(a, shifted, interior)
     if generators.size == 0:
         return np.zeros((0, a.shape[1]))
     if np.any(np.abs(generators[:, 0]) < 0.5):
@@ -127,6 +130,16 @@ def _cdd_facets(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     norms = np.linalg.norm(a, axis=1)
     keep = norms > 1e-12
     return a[keep] / norms[keep, None], b[keep] / norms[keep]
+
+
+def _qhull_vertices(a: np.ndarray, shifted: np.ndarray, interior: np.ndarray) -> np.ndarray:
+    """Vertices by Qhull's halfspace intersection around ``interior`` ((0, n) if not inside)."""
+    from scipy.spatial import HalfspaceIntersection
+
+    if not np.all(shifted > 1e-12):
+        return np.zeros((0, a.shape[1]))
+    qhull = HalfspaceIntersection(np.hstack([a, -shifted[:, None]]), np.zeros(a.shape[1]))
+    return _unique_rows(qhull.intersections + interior, 1e-7)
 
 
 def vertices_from_halfspaces(a, b) -> np.ndarray:
