@@ -197,6 +197,9 @@ def _chebyshev_radius(a: np.ndarray, b: np.ndarray) -> tuple[float, np.ndarray |
 def prune_vertices(vertices: np.ndarray, max_vertices: int) -> np.ndarray:
     """Drop vertices greedily (least hull volume lost first) until at most ``max_vertices`` remain.
 
+    Each round evaluates the volume lost by removing each vertex alone and removes up to a third
+    of the excess at once (the cheapest ones), so large vertex sets prune in a few rounds.
+
     The hull of a subset of the vertices lies inside the original hull, so the result is an
     inner (conservative) approximation.
     """
@@ -204,8 +207,10 @@ def prune_vertices(vertices: np.ndarray, max_vertices: int) -> np.ndarray:
     if int(max_vertices) != max_vertices or max_vertices < 4:
         raise InvalidInputError(f"max_vertices = {max_vertices}; expected an integer >= 4.")
     while len(vertices) > max_vertices:
-        losses = [_hull_volume(np.delete(vertices, k, axis=0)) for k in range(len(vertices))]
-        vertices = np.delete(vertices, int(np.argmax(losses)), axis=0)
+        remaining = [_hull_volume(np.delete(vertices, k, axis=0)) for k in range(len(vertices))]
+        # drop up to a third of the excess per round, the vertices whose removal costs least
+        count = max(1, (len(vertices) - max_vertices) // 3)
+        vertices = np.delete(vertices, np.argsort(remaining)[::-1][:count], axis=0)
     return vertices
 
 
