@@ -61,7 +61,8 @@ def _plan(args) -> int:
             scenario.schedule,
             robot.mass,
             robot.name,
-            regions=args.region,
+            regions=args.region or scenario.region,
+            margin_lower_bound=scenario.margin_lower_bound,
             nominal_com_height=robot.nominal_com_height,
         )
         plan = planner.plan(
@@ -176,10 +177,10 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--solver", default=None, help=SOLVER_HELP)
     plan.add_argument(
         "--region",
-        default="derived",
+        default=None,
         choices=REGIONS,
-        help="CoM admissible region (default: derived from the kinematics; paper-box and "
-        "paper-ellipsoid reproduce the paper)",
+        help="CoM admissible region (default: the scenario's: paper-box for the paper's "
+        "scenarios; derived from the kinematics otherwise)",
     )
     plan.add_argument(
         "--out",

@@ -22,6 +22,10 @@ class Scenario:
         schedule: Its contact schedule.
         initial_com: Initial CoM [m] (the nominal CoM placed over the initial stance).
         description: One line.
+        region: CoM region the scenario is planned with by default (the paper's scenarios use
+            the paper's box, as in the paper; see ``cwc_planner.REGION_NAMES``).
+        margin_lower_bound: Default ε_min of the CWC planner (0 enforces eq. 4).
+        terrain: The terrain to draw, when there is one.
     """
 
     name: str
@@ -29,6 +33,9 @@ class Scenario:
     schedule: ContactSchedule
     initial_com: np.ndarray
     description: str
+    region: str = "derived"
+    margin_lower_bound: float = 0.0
+    terrain: object | None = None
 
 
 def flat_walk_footsteps(
@@ -82,6 +89,7 @@ def paper_flat(robot: Humanoid | None = None) -> Scenario:
         schedule,
         initial_com,
         "Talos on flat ground, mu = 1, 12 steps of 0.2 m, 549 knots (paper Sec. IV-A)",
+        region="paper-box",
     )
 
 
@@ -160,6 +168,9 @@ def paper_tilted(robot: Humanoid | None = None) -> Scenario:
         initial_com,
         "Talos on the tilted cinder-block course, mu = 0.4, 8 footsteps, 268 knots "
         "(paper Sec. IV-B)",
+        region="paper-box",
+        margin_lower_bound=5.0,  # the paper's "uniformly positive" margins (docs/experiments.md)
+        terrain=terrain,
     )
 
 
