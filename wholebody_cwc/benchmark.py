@@ -156,7 +156,9 @@ def format_table(result: dict) -> str:
     for row in result["rows"]:
 
         def fmt(value, spec):
-            return format(value, spec) if isinstance(value, (int, float)) else f"{'-':>{spec[1:]}}"
+            if isinstance(value, (int, float)) and not isinstance(value, bool):
+                return format(value, spec)
+            return "-".rjust(int(spec[1:].split(".")[0].rstrip("df")))
 
         lines.append(
             f"{row['case']:<22}{row['solver']:<16}{row['knots']:>6}"
