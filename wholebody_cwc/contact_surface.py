@@ -8,20 +8,14 @@ from typing import Literal
 import numpy as np
 
 from .exceptions import GeometryError, InvalidInputError
+from .validation import finite_array
 
 #: Valid friction-pyramid kinds (see :meth:`ContactSurface.friction_cone_edges`).
 PYRAMID_KINDS = ("inner", "outer")
 
 
 def _as_finite(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
-    array = np.asarray(value, dtype=float)
-    if array.shape != shape:
-        raise InvalidInputError(f"{name} has shape {array.shape}, expected {shape}.")
-    if not np.all(np.isfinite(array)):
-        raise InvalidInputError(
-            f"{name} = {array.tolist()} contains NaN or infinite values; expected finite numbers."
-        )
-    return array
+    return finite_array(name, value, shape)
 
 
 def validate_convex_polygon(vertices: np.ndarray, name: str = "polygon") -> np.ndarray:

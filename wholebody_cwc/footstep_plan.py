@@ -52,6 +52,7 @@ from .exceptions import GeometryError, InvalidInputError
 from .humanoid import Humanoid
 from .spatial import rpy_to_rotation
 from .terrain import Terrain, TerrainSurface
+from .validation import finite_array
 
 FOOTSTEPS_FORMAT = "wholebody_cwc.footsteps"
 FOOTSTEPS_VERSION = 1
@@ -561,19 +562,7 @@ def _to_toml(data: dict) -> str:
 
 
 def _vector(value, shape: tuple[int, ...], label: str) -> np.ndarray:
-    try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError) as error:
-        raise FootstepFileError(
-            f"{label} = {value!r}; expected numbers of shape {shape}."
-        ) from error
-    if array.shape != shape:
-        raise FootstepFileError(f"{label} = {value!r} has shape {array.shape}; expected {shape}.")
-    if not np.all(np.isfinite(array)):
-        raise FootstepFileError(
-            f"{label} = {array.tolist()} contains NaN or infinite values; expected finite numbers."
-        )
-    return array
+    return finite_array(label, value, shape, FootstepFileError)
 
 
 def _mu(value, label: str) -> float:

@@ -27,6 +27,7 @@ import numpy as np
 from .contact_surface import ContactSurface
 from .exceptions import GeometryError, InvalidInputError
 from .spatial import rpy_to_rotation
+from .validation import finite_array
 
 #: Colours (0xRRGGBB) used by the constructors.
 GROUND_COLOR = 0xB8B8B8
@@ -37,19 +38,7 @@ STAIR_COLOR = 0x9A9A9A
 
 
 def _finite_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
-    try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError) as error:
-        raise InvalidInputError(
-            f"{name} = {value!r}; expected numbers of shape {shape}."
-        ) from error
-    if array.shape != shape:
-        raise InvalidInputError(f"{name} has shape {array.shape}; expected {shape}.")
-    if not np.all(np.isfinite(array)):
-        raise InvalidInputError(
-            f"{name} = {array.tolist()} contains NaN or infinite values; expected finite numbers."
-        )
-    return array
+    return finite_array(name, value, shape)
 
 
 def _check_rotation(name: str, rotation: np.ndarray) -> None:
