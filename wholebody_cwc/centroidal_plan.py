@@ -19,6 +19,27 @@ PLAN_VERSION = 1
 _TRAJECTORY_KEYS = ("r", "rd", "rdd", "k_O", "k_O_dot")
 
 
+def phase_records(schedule, n_edges: int = 4, pyramid: str = "inner") -> list[dict]:
+    """The plan-file form of a schedule's phases (world frame, SI units).
+
+    Each phase: ``{"contacts": [{name, foot, points, normal, mu, edges, position, rotation,
+    vertices}], "start", "end", "kind"}``; ``edges`` are the friction-cone edges used at every
+    point of that contact (``n_edges``, ``pyramid``), so a checker can rebuild the cones.
+    """
+    records = []
+    for phase in schedule.phases:
+        contacts = [{
+            "name": c.name, "foot": foot, "points": c.points.tolist(),
+            "normal": c.normal.tolist(), "mu": c.mu,
+            "edges": c.friction_cone_edges(n_edges, pyramid).tolist(),
+            "position": c.position.tolist(), "rotation": c.rotation.tolist(),
+            "vertices": c.vertices.tolist(),
+        } for foot, c in zip(phase.feet, phase.contacts, strict=True)]
+        records.append({"contacts": contacts, "start": phase.start, "end": phase.end,
+                        "kind": phase.kind})
+    return records
+
+
 @dataclass
 class CentroidalPlan:
     """CoM and angular-momentum trajectory at the knots, with the problem that produced it.

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .centroidal_plan import CentroidalPlan
+from .centroidal_plan import CentroidalPlan, phase_records
 from .com_region import ComEllipsoid, ComPolytope, paper_box_regions
 from .contact_schedule import ContactSchedule
 from .cwc_problem import BoundaryConditions, CwcProblem
@@ -325,26 +325,7 @@ class CwcPlanner:
     def _make_plan(self, problem: CwcProblem, solution, build_time: float) -> CentroidalPlan:
         values = problem.unpack(solution.x)
         equality, inequality, bound = problem.qp().residuals(solution.x)
-        phases = []
-        for phase in self.schedule.phases:
-            contacts = []
-            for foot, contact in zip(phase.feet, phase.contacts, strict=True):
-                contacts.append(
-                    {
-                        "name": contact.name,
-                        "foot": foot,
-                        "points": contact.points.tolist(),
-                        "normal": contact.normal.tolist(),
-                        "mu": contact.mu,
-                        "edges": contact.friction_cone_edges(self.n_edges, self.pyramid).tolist(),
-                        "position": contact.position.tolist(),
-                        "rotation": contact.rotation.tolist(),
-                        "vertices": contact.vertices.tolist(),
-                    }
-                )
-            phases.append(
-                {"contacts": contacts, "start": phase.start, "end": phase.end, "kind": phase.kind}
-            )
+        phases = phase_records(self.schedule, self.n_edges, self.pyramid)
         return CentroidalPlan(
             planner="cwc",
             robot=self.robot,

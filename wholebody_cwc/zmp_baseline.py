@@ -39,7 +39,7 @@ import time
 
 import numpy as np
 
-from .centroidal_plan import CentroidalPlan
+from .centroidal_plan import CentroidalPlan, phase_records
 from .com_region import paper_box_regions
 from .contact_schedule import ContactSchedule
 from .spatial import GRAVITY
@@ -175,17 +175,7 @@ def plan_zmp(
             vectors = cone.margin_vectors(points_w[knots[0]], q_w)
             margin[knots] = np.min(wrench[knots] @ vectors.T, axis=1)
     regions = paper_box_regions(schedule, com_height)
-    phases = []
-    for phase in schedule.phases:
-        contacts = [{
-            "name": c.name, "foot": foot, "points": c.points.tolist(),
-            "normal": c.normal.tolist(), "mu": c.mu,
-            "edges": c.friction_cone_edges(n_edges, pyramid).tolist(),
-            "position": c.position.tolist(), "rotation": c.rotation.tolist(),
-            "vertices": c.vertices.tolist(),
-        } for foot, c in zip(phase.feet, phase.contacts, strict=True)]
-        phases.append({"contacts": contacts, "start": phase.start, "end": phase.end,
-                       "kind": phase.kind})
+    phases = phase_records(schedule, n_edges, pyramid)
     return CentroidalPlan(
         planner="zmp", robot=robot, mass=float(mass), gravity=gravity, t=schedule.t.copy(),
         phase=schedule.phase_of_knot.copy(), phases=phases, r=r, rd=rd, rdd=rdd, k_O=k_o,
