@@ -75,16 +75,7 @@ class BoundaryConditions:
 
     def __post_init__(self) -> None:
         """Convert to float arrays and check shapes and finiteness."""
-        for name in (
-            "initial_com",
-            "initial_com_velocity",
-            "initial_com_acceleration",
-            "initial_k_O",
-            "initial_k_O_dot",
-            "final_com_velocity",
-            "final_k_O",
-            "final_com",
-        ):
+        for name, _, _ in BOUNDARY_QUANTITIES:
             value = getattr(self, name)
             if value is None:
                 continue
@@ -96,38 +87,29 @@ class BoundaryConditions:
                 )
             object.__setattr__(self, name, array)
 
-    def pinned(self) -> list[tuple[str, int, np.ndarray]]:
-        """``(name, (knot: 0 or -1) and offset, value)`` of every pinned quantity."""
-        out = [
-            ("initial_com", 0, R),
-            ("initial_com_velocity", 0, RD),
-            ("initial_com_acceleration", 0, RDD),
-            ("initial_k_O", 0, K),
-            ("initial_k_O_dot", 0, KD),
-            ("final_com_velocity", -1, RD),
-            ("final_k_O", -1, K),
-            ("final_com", -1, R),
-        ]
-        return [
-            (name, knot, offset) for name, knot, offset in out if getattr(self, name) is not None
-        ]
+    def pinned(self) -> list[tuple[str, int, int]]:
+        """``(name, knot (0 or -1), variable offset)`` of every pinned (not None) quantity."""
+        return [q for q in BOUNDARY_QUANTITIES if getattr(self, q[0]) is not None]
 
     def to_dict(self) -> dict:
         """Plan-file form (``None`` → ``null``: left free)."""
-        names = (
-            "initial_com",
-            "initial_com_velocity",
-            "initial_com_acceleration",
-            "initial_k_O",
-            "initial_k_O_dot",
-            "final_com_velocity",
-            "final_k_O",
-            "final_com",
-        )
         return {
             name: None if getattr(self, name) is None else getattr(self, name).tolist()
-            for name in names
+            for name, _, _ in BOUNDARY_QUANTITIES
         }
+
+
+#: Every boundary quantity: (field of BoundaryConditions, knot (0 or -1), variable offset).
+BOUNDARY_QUANTITIES = (
+    ("initial_com", 0, R),
+    ("initial_com_velocity", 0, RD),
+    ("initial_com_acceleration", 0, RDD),
+    ("initial_k_O", 0, K),
+    ("initial_k_O_dot", 0, KD),
+    ("final_com_velocity", -1, RD),
+    ("final_k_O", -1, K),
+    ("final_com", -1, R),
+)
 
 
 class CwcProblem:
@@ -241,7 +223,7 @@ class CwcProblem:
         self._boundary_slices = []
         row = equality.shape[0]
         entries = []
-        for name, knot, offset in self._boundary_template():
+        for name, knot, offset in BOUNDARY_QUANTITIES:
             idx = self.index(offset, [knot % self.n_knots])[0] + np.arange(3)
             entries.append(idx)
             self._boundary_slices.append((name, slice(row, row + 3)))
@@ -282,18 +264,6 @@ class CwcProblem:
         else:
             self.x_lb[self.index(EPS)] = self.margin_lower_bound
         self._rdd = self.indices3(RDD).ravel()
-
-    def _boundary_template(self):
-        return [
-            ("initial_com", 0, R),
-            ("initial_com_velocity", 0, RD),
-            ("initial_com_acceleration", 0, RDD),
-            ("initial_k_O", 0, K),
-            ("initial_k_O_dot", 0, KD),
-            ("final_com_velocity", -1, RD),
-            ("final_k_O", -1, K),
-            ("final_com", -1, R),
-        ]
 
     def _integration_rows(self) -> sp.csc_matrix:
         """Eq. 11 for i = 0..N-2: 9 rows an interval, all equal to 0."""
