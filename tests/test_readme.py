@@ -32,3 +32,14 @@ def test_tutorial_code_runs(tmp_path, monkeypatch):
     code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
     exec(compile(code, "docs/tutorial.md", "exec"), {})
     assert (tmp_path / "plan.json").is_file()
+
+
+def test_ruff_clean():
+    import shutil
+    import subprocess
+    import sys
+
+    ruff = shutil.which("ruff") or str(Path(sys.executable).with_name("ruff"))
+    result = subprocess.run([ruff, "check", "wholebody_cwc", "tests", "examples"], cwd=ROOT,
+                            capture_output=True, text=True)
+    assert result.returncode == 0, result.stdout[-3000:]

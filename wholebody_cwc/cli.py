@@ -122,7 +122,7 @@ def _bench(args) -> int:
     return 0
 
 
-REGIONS = ["derived", "derived-ellipsoid", "kinematic", "paper-box", "paper-ellipsoid"]
+REGIONS = ["derived", "derived-ellipsoid", "kinematic", "gait-box", "paper-box", "paper-ellipsoid"]
 SOLVER_HELP = "QP backend: piqp, proxsuite, clarabel (default: piqp; clarabel for ellipsoids)"
 
 
@@ -156,7 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--region",
         default=None,
         choices=REGIONS,
-        help="CoM region of the CWC planner (default: derived; kinematic on the tilted course)",
+        help="CoM region of the CWC planner (default: derived; gait-box on the tilted course)",
     )
     walk.add_argument("--solver", default=None, help=SOLVER_HELP)
     walk.add_argument(

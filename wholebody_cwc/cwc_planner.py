@@ -24,14 +24,22 @@ DEFAULT_SOLVER = "piqp"
 DEFAULT_SOCP_SOLVER = "clarabel"
 #: Built-in CoM regions: derived from the robot's kinematics (``robots/<name>_com_region.json``,
 #: QP) and the largest axis-aligned ellipsoid inside them (SOCP); the paper's box (QP) and the
-#: ellipsoid with the box's axes (SOCP), for the paper's experiments.
-REGION_NAMES = ("derived", "derived-ellipsoid", "kinematic", "paper-box", "paper-ellipsoid")
+#: ellipsoid with the box's axes (SOCP), for the paper's experiments; the kinematic region alone;
+#: the gait box alone (:func:`gait_boxes`, not checked against the kinematics).
+REGION_NAMES = (
+    "derived",
+    "derived-ellipsoid",
+    "kinematic",
+    "gait-box",
+    "paper-box",
+    "paper-ellipsoid",
+)
 
 
 def named_regions(
     name: str, schedule: ContactSchedule, robot: str, nominal_com_height: float | None = None
 ) -> list:
-    """The paper's regions by name: ``"paper-box"`` (QP) or ``"paper-ellipsoid"`` (SOCP).
+    """Regions by name: ``"paper-box"`` (QP), ``"paper-ellipsoid"`` (SOCP), ``"gait-box"``.
 
     The derived regions (``"derived"``, ``"derived-ellipsoid"``) need the phases' cones and are
     built by :class:`CwcPlanner`: the kinematic region of the stance soles
@@ -42,6 +50,8 @@ def named_regions(
     otherwise the intersection polytope (literal eq. 18, at most 20 vertices); where the
     intersection is empty or cannot hold the robot at rest, the kinematic region alone.
     """
+    if name == "gait-box":
+        return gait_boxes(schedule, nominal_com_height)
     if name not in ("paper-box", "paper-ellipsoid"):
         raise InvalidInputError(f"named_regions: {name!r} is not 'paper-box' or 'paper-ellipsoid'.")
     boxes = paper_box_regions(schedule, nominal_com_height)
@@ -204,8 +214,10 @@ class CwcPlanner:
     def _derived_regions(self, name: str, nominal_com_height: float | None) -> list:
         """Kinematic regions ∩ gait boxes (``name``: derived, derived-ellipsoid, kinematic).
 
-        Per phase, the kinematic region alone where the intersection is empty or cannot hold the
-        robot at rest (a static LP).
+        Per phase, the gait box alone (centred on the stance soles) where the intersection is
+        empty or cannot hold the robot at rest (a static LP): the kinematic region alone makes the
+        |k_G|_1 bound so loose that the planned angular momentum grows tenfold (Talos on the
+        tilted course: max |k_G|_1 116 vs 20 kg m^2/s, and the tracked motion flails its arms).
         """
         from .kinematic_region import derived_regions
 
@@ -213,13 +225,14 @@ class CwcPlanner:
         if name == "kinematic":
             return kinematic
         regions = []
+        plain = gait_boxes(self.schedule, nominal_com_height)
         for index, (region, box) in enumerate(
             zip(kinematic, gait_boxes(self.schedule, nominal_com_height, kinematic), strict=True)
         ):
             gated = _intersect(region, box)
             if gated is None or self._static_margin(index, gated) < self.margin_lower_bound + 1.0:
-                regions.append(region)
-                self.region_notes.append(f"phase {index}: kinematic region alone")
+                regions.append(plain[index])
+                self.region_notes.append(f"phase {index}: gait box alone")
             else:
                 regions.append(gated)
         if name == "derived-ellipsoid":

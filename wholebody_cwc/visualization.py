@@ -172,7 +172,9 @@ def _as_array(value: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
         raise InvalidInputError(f"{name} must be a numeric array of shape {shape}") from exc
-    ok = arr.ndim == len(shape) and all(s in (-1, n) for s, n in zip(shape, arr.shape))
+    ok = arr.ndim == len(shape) and all(
+        s in (-1, n) for s, n in zip(shape, arr.shape, strict=False)
+    )
     if not ok:
         raise InvalidInputError(f"{name} must have shape {shape}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -393,7 +395,7 @@ def _seek_script(n_commands: int, camera_target: list[float] | None = None) -> s
   };
   if (total === 0) { requestAnimationFrame(ready); }
 })();
-""" % (n_commands, json.dumps(camera_target))
+""" % (n_commands, json.dumps(camera_target))  # noqa: UP031 (JavaScript braces)
 
 
 # --------------------------------------------------------------------------------------------
@@ -689,7 +691,7 @@ class MotionViewer:
 
     def _show_arrows(self, items) -> None:
         for i, (shaft, head) in enumerate(self._arrow_poses(items)):
-            for node, (p, quat, s) in zip(self._arrow_nodes(i), (shaft, head)):
+            for node, (p, quat, s) in zip(self._arrow_nodes(i), (shaft, head), strict=True):
                 R = pin.Quaternion(quat[3], quat[0], quat[1], quat[2]).toRotationMatrix()
                 self.viewer[node].set_transform(_homogeneous(R, p, s))
 
@@ -802,11 +804,11 @@ class MotionViewer:
             for frame in reversed(forces):
                 for i, (point, _) in enumerate(frame):
                     rest[i] = point
-        for k, (tau, qk) in enumerate(zip(taus, configs)):
+        for k, (tau, qk) in enumerate(zip(taus, configs, strict=True)):
             frame_vis = anim.at_frame(self.viewer, float(tau * fps))
             # Mesh scales are constant: keys at the first and the last frame are enough.
             ends = k == 0 or k == n_frames - 1
-            for node, pose in zip(self._node_names, self._geometry_poses(qk)):
+            for node, pose in zip(self._node_names, self._geometry_poses(qk), strict=True):
                 put(frame_vis, node, pose, ends)
             if forces is not None:
                 for i, (shaft, head) in enumerate(self._arrow_poses(forces[samples[k]], rest)):

@@ -255,9 +255,11 @@ def run_walk(
         steps: Number of footsteps (flat default 6; other terrains: all their footholds).
         planner: ``cwc`` or ``zmp``.
         region: CoM region of the CWC planner (a name of ``cwc_planner.REGION_NAMES``); None:
-            ``derived``, but ``kinematic`` on the tilted course (its feet are a block apart on
-            blocks of different heights, where the derived region's gait boxes over-constrain
-            the transitions).
+            ``derived``, but ``gait-box`` on the tilted course: there the derived region
+            (kinematic ∩ gait box) leaves Talos's 0.45 s double supports no feasible transition,
+            and the kinematic region alone makes the |k_G|_1 bound so loose that the plan's
+            angular momentum grows tenfold; the gait box's reachability is checked by the
+            tracking (Pinocchio report), not by construction.
         solver: QP backend of the CWC planner (None: its default for the region kind).
         out: Output folder, or None to write nothing.
         html: Write the Meshcat animation (loads meshes, the slowest stage).
@@ -296,7 +298,7 @@ def run_walk(
     lap("loading")
 
     if region is None:
-        region = "kinematic" if terrain == "tilted" else "derived"
+        region = "gait-box" if terrain == "tilted" else "derived"
     if planner == "cwc":
         cwc = CwcPlanner(
             schedule,
