@@ -85,7 +85,7 @@ def gait_boxes(
     Horizontally the paper's box scaled to the robot, a ``0.3 h / 0.8`` m square around the
     middle of the stance soles, or in double support, when ``kinematic`` regions are given, around
     the middle of their vertices (with feet far apart at different heights the reachable CoMs lie
-    off the soles' middle); vertically from ``0.8 h`` to ``1.1 h`` above the *lowest* stance sole
+    off the soles' middle); vertically from ``0.85 h`` to ``1.1 h`` above the *lowest* stance sole
     (h: nominal CoM height; the paper's box spans 0.94 h to 1.06 h above the soles' middle, which is
     out of reach when one foot stands on a block).
     """
@@ -97,7 +97,7 @@ def gait_boxes(
         if kinematic is not None and phase.kind == "double":
             center[:2] = kinematic[index].vertices[:, :2].mean(axis=0)
         low = min(float(np.min(c.points[:, 2])) for c in phase.contacts)
-        z0, z1 = low + 0.8 * h, low + 1.1 * h
+        z0, z1 = low + 0.85 * h, low + 1.1 * h
         out.append(ComPolytope.box([center[0], center[1], 0.5 * (z0 + z1)], [side, side, z1 - z0]))
     return out
 
