@@ -83,8 +83,8 @@ class TrackingWeights:
 
     posture: float = 10.0
     arm_posture: float = 10.0
-    trunk_orientation: float = 10.0
-    momentum: float = 5e5
+    trunk_orientation: float = 100.0
+    momentum: float = 5e4
     swing_foot: float = 1e5
     regularization: float = 1e-3
     posture_time_constant: float = 0.3
