@@ -29,7 +29,7 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from .qp_solvers import QpBackend, QpProblem, QpSolution, _finite_bounds
+from .qp_solvers import QpBackend, QpProblem, QpSolution, _finite_bounds, solve_with_piqp
 
 _INFINITY = 1e20  # ProxQP's "no lower bound" for the rows G x <= h
 _STATUS = {
@@ -155,24 +155,7 @@ class ProxsuiteBackend(QpBackend):
         its slack is set to zero.
         """
         if self.warm_start == "piqp":
-            import piqp
-
-            solver = piqp.SparseSolver()
-            solver.settings.verbose = self.verbose
-            solver.settings.eps_abs = self.tolerance
-            solver.settings.eps_rel = 1e-10
-            solver.setup(
-                problem.P,
-                problem.c,
-                problem.A,
-                problem.b,
-                problem.G,
-                None,
-                problem.h,
-                problem.x_lb,
-                problem.x_ub,
-            )
-            status = solver.solve()
+            solver, status = solve_with_piqp(problem, self.tolerance, verbose=self.verbose)
             key = str(status).split(".")[-1]
             result = solver.result
             out = {

@@ -127,6 +127,21 @@ def _finite_bounds(problem: QpProblem) -> tuple[sp.csc_matrix, np.ndarray]:
     return rows, np.concatenate([-problem.x_lb[lower], problem.x_ub[upper]])
 
 
+def solve_with_piqp(problem: QpProblem, tolerance: float, max_iterations: int = 500,
+                    verbose: bool = False):
+    """Set up and run ``piqp.SparseSolver`` on ``problem``; returns ``(solver, status)``."""
+    import piqp
+
+    solver = piqp.SparseSolver()
+    solver.settings.verbose = verbose
+    solver.settings.eps_abs = tolerance
+    solver.settings.eps_rel = 1e-10
+    solver.settings.max_iter = max_iterations
+    solver.setup(problem.P, problem.c, problem.A, problem.b, problem.G, None, problem.h,
+                 problem.x_lb, problem.x_ub)
+    return solver, solver.solve()
+
+
 class PiqpBackend(QpBackend):
     """PIQP: proximal interior point, sparse KKT factorization (github.com/PREDICT-EPFL/piqp)."""
 
@@ -134,29 +149,11 @@ class PiqpBackend(QpBackend):
 
     def solve(self, problem: QpProblem, initial_guess: np.ndarray | None = None) -> QpSolution:
         """Solve with ``piqp.SparseSolver`` (native variable bounds)."""
-        import piqp
-
         if problem.soc is not None:
             raise SolverError("PIQP solves QPs only; use solver='clarabel' for second-order cones.")
 
         start = time.perf_counter()
-        solver = piqp.SparseSolver()
-        solver.settings.verbose = self.verbose
-        solver.settings.eps_abs = self.tolerance
-        solver.settings.eps_rel = 1e-10
-        solver.settings.max_iter = self.max_iterations
-        solver.setup(
-            problem.P,
-            problem.c,
-            problem.A,
-            problem.b,
-            problem.G,
-            None,
-            problem.h,
-            problem.x_lb,
-            problem.x_ub,
-        )
-        status = solver.solve()
+        solver, status = solve_with_piqp(problem, self.tolerance, self.max_iterations, self.verbose)
         elapsed = time.perf_counter() - start
         raw = str(status)
         mapped = {
