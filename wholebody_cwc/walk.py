@@ -21,6 +21,8 @@ from .exceptions import InvalidInputError
 from .humanoid import Humanoid
 
 TERRAINS = ("flat", "tilted", "stairs")
+#: Nominal CoM height of Talos [m], the robot the paper-size terrains are made for.
+TALOS_COM_HEIGHT = 0.877
 PLANNERS = ("cwc", "zmp")
 #: Default number of footsteps on flat ground (the tilted course and the stairs use all theirs).
 DEFAULT_FLAT_STEPS = 6
@@ -159,6 +161,11 @@ def tilted_course_size(robot: Humanoid | None) -> tuple[float, float]:
 def make_terrain(name: str, robot: Humanoid | str | None = None):
     """Terrain by name: ``flat`` (μ = 1), ``tilted`` (μ = 0.4), ``stairs``.
 
+    ``stairs`` are 0.15 m rises and 0.3 m treads (Talos); for a smaller robot (nominal CoM height
+    h < 0.877 m) the rises are ``0.85 * 0.15 * h / 0.877`` m and the treads
+    ``max(0.3 h / 0.877, sole length + 0.08)`` m (G1: 0.098 x 0.25 m, measured to track within
+    0.1 mm; its 0.15 m rises are infeasible).
+
     ``tilted`` is the paper's course (Talos-size) scaled to ``robot`` by
     :func:`tilted_course_size` (``robot=None``: the paper's course): block size, layer height,
     start and block thickness times the scale, faces tilted by the robot's tilt (G1: 0.2 m blocks,
@@ -182,7 +189,16 @@ def make_terrain(name: str, robot: Humanoid | str | None = None):
             tilt_deg=tilt,
         )
     if name == "stairs":
-        return Terrain.stairs()
+        if robot is None:
+            return Terrain.stairs()
+        if isinstance(robot, str):
+            robot = Humanoid.from_name(robot)
+        scale = min(1.0, robot.nominal_com_height / TALOS_COM_HEIGHT)
+        if scale == 1.0:
+            return Terrain.stairs()
+        # smaller robots: lower rises, treads still 8 cm longer than the sole (G1: 0.098 x 0.25 m)
+        run = max(0.3 * scale, robot.description.sole_length + 0.08)
+        return Terrain.stairs(rise=round(0.15 * scale * 0.85, 3), run=round(run, 3))
     raise InvalidInputError(f"unknown terrain {name!r}; choose one of {', '.join(TERRAINS)}.")
 
 
