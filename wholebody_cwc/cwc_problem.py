@@ -187,10 +187,11 @@ class CwcProblem:
         self.margin_lower_bound = float(margin_lower_bound)
         self.relax = relax
         self.relax_penalty = relax_penalty
-        self.block = PAPER_VARIABLES_PER_KNOT + (6 if self.reduced else 0) + (2 if relax else 0)
+        aux = 6 if self.reduced else (4 if self.ellipsoid else 0)
+        self.block = PAPER_VARIABLES_PER_KNOT + aux + (2 if relax else 0)
         self.n_knots = n
         self.n_variables = n * self.block
-        self._eps_slack = PAPER_VARIABLES_PER_KNOT + (6 if self.reduced else 0)
+        self._eps_slack = PAPER_VARIABLES_PER_KNOT + aux
         self._region_slack = self._eps_slack + 1
         self._build_structure()
         self.update(boundary=boundary, weights=weights)
@@ -241,6 +242,7 @@ class CwcProblem:
         blocks = {"margin": self._margin_rows()}
         if self.ellipsoid:
             self.soc = self._ellipsoid_cones()
+            blocks["momentum_bound"] = self._ellipsoid_rows
         else:
             self.soc = None
             blocks["com_region"] = self._region_rows()
@@ -344,7 +346,7 @@ class CwcProblem:
         return matrix, rhs
 
     def _ellipsoid_cones(self):
-        """Eqs. 19 and 22 as second-order cones ``g - F x ∈ SOC(4)``, 9 a knot.
+        """Eqs. 19 and 22 as second-order cones ``g - F x ∈ SOC(4)``, 5 a knot (+ 8 rows).
 
         Region (eq. 19) with ``Q = L L^T``: ``|L^T (r - c)| <= 1`` (``+ σ_r`` when relaxed).
         Momentum bound (eq. 22) for each of the 8 sign vectors α, with ``W = L^{-1}``
@@ -378,22 +380,18 @@ class CwcProblem:
         g_parts.append(g_region.ravel())
         dims += [4] * n
         row += 4 * n
-        # momentum cones, one block of 4 rows per (α, knot)
+        # momentum cones: |m W [α]× ṙ| is the same for α and -α (SIGNS[7 - j] = -SIGNS[j]), so
+        # 4 cones bound it by auxiliaries t_j [kg m^2/s], then 8 linear rows give eq. 22 exactly:
+        # α.k_O + m (c × α).ṙ + t_j(α) - s <= 0 (minimizing s makes each binding t_j its norm).
         rd_cols = self.index(RD, knots)[:, None] + np.arange(3)
         k_cols = self.index(K, knots)[:, None] + np.arange(3)
-        for alpha in SIGNS:
+        aux = PAPER_VARIABLES_PER_KNOT
+        for j in range(4):
             block_rows = row + 4 * knots
-            # t = s - α.k_O - m (c × α).ṙ  →  F_t = -1 on s, +α on k_O, +m (c × α) on ṙ
-            rows.append(block_rows)
-            cols.append(self.index(S, knots))
+            rows.append(block_rows)  # t = t_j  →  F_t = -1 on t_j
+            cols.append(self.index(aux + j, knots))
             vals.append(-np.ones(n))
-            coefficient = self.mass * np.cross(centers, alpha)
-            for a in range(3):
-                rows += [block_rows, block_rows]
-                cols += [k_cols[:, a], rd_cols[:, a]]
-                vals += [np.full(n, alpha[a]), coefficient[:, a]]
-            # u = m W [α]× ṙ  →  F_u = -m W [α]×
-            matrix = -self.mass * inverses @ skew(alpha)  # (N, 3, 3)
+            matrix = -self.mass * inverses @ skew(SIGNS[j])  # u = m W [α]× ṙ  →  F_u = -m W [α]×
             for a in range(3):
                 for b in range(3):
                     rows.append(block_rows + 1 + a)
@@ -402,6 +400,24 @@ class CwcProblem:
             g_parts.append(np.zeros(4 * n))
             dims += [4] * n
             row += 4 * n
+        lin_rows, lin_cols, lin_vals = [], [], []
+        for k, alpha in enumerate(SIGNS):
+            r_index = k + 8 * knots
+            coefficient = self.mass * np.cross(centers, alpha)
+            for a in range(3):
+                lin_rows += [r_index, r_index]
+                lin_cols += [k_cols[:, a], rd_cols[:, a]]
+                lin_vals += [np.full(n, alpha[a]), coefficient[:, a]]
+            lin_rows += [r_index, r_index]
+            lin_cols += [self.index(aux + (k if k < 4 else 7 - k), knots), self.index(S, knots)]
+            lin_vals += [np.ones(n), -np.ones(n)]
+        self._ellipsoid_rows = (
+            sp.csc_matrix(
+                (np.concatenate(lin_vals), (np.concatenate(lin_rows), np.concatenate(lin_cols))),
+                (8 * n, self.n_variables),
+            ),
+            np.zeros(8 * n),
+        )
         f_matrix = sp.csc_matrix(
             (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
             (row, self.n_variables),

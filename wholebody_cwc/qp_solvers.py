@@ -175,6 +175,12 @@ class ClarabelBackend(QpBackend):
     name = "clarabel"
     supports_soc = True
 
+    def __init__(self, tolerance: float = 1e-8, max_iterations: int = 500, verbose: bool = False,
+                 gap_tolerance: float | None = None):
+        """Configure; ``gap_tolerance`` (default: ``tolerance``) is Clarabel's duality-gap one."""
+        super().__init__(tolerance, max_iterations, verbose)
+        self.gap_tolerance = tolerance if gap_tolerance is None else gap_tolerance
+
     def solve(self, problem: QpProblem, initial_guess: np.ndarray | None = None) -> QpSolution:
         """Solve with Clarabel: equalities in a zero cone, the rest in nonnegative / SOC cones."""
         import clarabel
@@ -195,11 +201,14 @@ class ClarabelBackend(QpBackend):
         a_all = sp.vstack(blocks).tocsc()
         settings = clarabel.DefaultSettings()
         settings.verbose = self.verbose
-        settings.tol_gap_abs = self.tolerance
-        settings.tol_gap_rel = self.tolerance
+        settings.tol_gap_abs = self.gap_tolerance
+        settings.tol_gap_rel = self.gap_tolerance
         settings.tol_feas = self.tolerance
         settings.max_iter = self.max_iterations
         settings.direct_solve_method = "faer"  # supernodal LDL: 1.4x faster than qdldl here
+        # iterative refinement costs a third of the time here and changes nothing measurable
+        # (paper-flat SOCP: 0.58 s -> 0.37 s, objective equal to 1e-11 relative)
+        settings.iterative_refinement_enable = False
         solver = clarabel.DefaultSolver(
             sp.triu(problem.P).tocsc(), problem.c, a_all, np.concatenate(rhs), cones, settings
         )
