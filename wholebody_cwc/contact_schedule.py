@@ -192,7 +192,6 @@ class ContactSchedule:
         where = {"left": initial_left, "right": initial_right}
         phases = []
         t = 0.0
-        last = len(footsteps) == 0
         first_duration = timing.initial_double_support if footsteps else timing.final_double_support
         phases.append(ContactPhase((where["left"], where["right"]), FEET, t, t + first_duration))
         t += first_duration
