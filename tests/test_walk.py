@@ -68,3 +68,17 @@ def test_walk_animation_in_chromium(walk, tmp_path):
     assert moved.sum() > 500, f"only {moved.sum()} pixels differ between t = 0.3 s and 2.6 s"
     # the scene is not empty: the robot (white/dark) stands out from sky and ground
     assert early.std() > 20
+
+
+def test_live_viewer_serves_the_scene(walk):
+    import urllib.request
+
+    from wholebody_cwc.walk import show_live
+
+    result, _ = walk
+    viewer = show_live(result, wait=False)
+    try:
+        with urllib.request.urlopen(viewer.viewer.url(), timeout=20) as page:
+            assert page.status == 200
+    finally:
+        viewer.close()

@@ -88,6 +88,10 @@ def _walk(args) -> int:
         progress=True,
     )
     print(result.summary())
+    if args.live:
+        from .walk import show_live
+
+        show_live(result)
     return 0
 
 
@@ -163,6 +167,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--out", type=Path, default=Path("out/walk"), help="output folder (default: out/walk)"
     )
     walk.add_argument("--no-html", action="store_true", help="skip the Meshcat animation")
+    walk.add_argument(
+        "--live",
+        action="store_true",
+        help="then show the walk in a live Meshcat viewer until Enter is pressed",
+    )
     walk.set_defaults(func=_walk)
 
     plan = sub.add_parser("plan", help="plan a scenario, write the plan file")

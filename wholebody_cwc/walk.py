@@ -377,19 +377,46 @@ def _figures(plan, folder: Path) -> dict:
     return paths
 
 
-def _export_html(humanoid, plan, terrain, evaluation, motion, path: Path) -> Path:
+def _scene(humanoid, plan, terrain, evaluation, motion):
+    """A :class:`MotionViewer` on a new Meshcat server with the walk's scene and animation."""
     import meshcat
 
     from .visualization import MotionViewer
 
     visual = humanoid.load_geometry("visual")
     viewer = MotionViewer(humanoid.model, visual, meshcat.Visualizer())
+    overlay, forces = _overlay(plan, terrain, evaluation, motion)
+    viewer.add_overlay(overlay)
+    middle = plan.r.mean(axis=0)
+    viewer.set_camera(position=middle + [0.5, -2.4, 0.5], target=middle + [0, 0, -0.3])
+    viewer.animate(motion.t, motion.q, overlay_forces=forces, fps=30)
+    return viewer
+
+
+def _export_html(humanoid, plan, terrain, evaluation, motion, path: Path) -> Path:
+    viewer = _scene(humanoid, plan, terrain, evaluation, motion)
     try:
-        overlay, forces = _overlay(plan, terrain, evaluation, motion)
-        viewer.add_overlay(overlay)
-        middle = plan.r.mean(axis=0)
-        viewer.set_camera(position=middle + [0.5, -2.4, 0.5], target=middle + [0, 0, -0.3])
-        viewer.animate(motion.t, motion.q, overlay_forces=forces, fps=30)
         return viewer.save_html(path)
     finally:
         viewer.close()
+
+
+def show_live(result: WalkResult, wait: bool = True):
+    """Show a walk in a live Meshcat viewer (prints its URL; the animation loops on request).
+
+    Args:
+        result: A :class:`WalkResult`.
+        wait: Block until Enter (or Ctrl-C), then stop the server; False returns the running
+            :class:`~wholebody_cwc.visualization.MotionViewer` (call ``close()`` when done).
+    """
+    viewer = _scene(result.robot, result.plan, result.terrain, result.evaluation, result.motion)
+    print(f"live viewer: {viewer.viewer.url()} (press Enter to stop)")
+    if not wait:
+        return viewer
+    try:
+        input()
+    except (KeyboardInterrupt, EOFError):
+        pass
+    finally:
+        viewer.close()
+    return None
