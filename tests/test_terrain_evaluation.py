@@ -32,9 +32,7 @@ G = 9.81
 
 
 # ----------------------------------------------------------------------------- fixtures
-@pytest.fixture(scope="module")
-def tilted(talos):
-    scenario = paper_tilted(talos)
+def _paper_plan(scenario, talos):
     planner = CwcPlanner(
         scenario.schedule,
         talos.mass,
@@ -44,20 +42,16 @@ def tilted(talos):
     )
     plan = planner.plan(BoundaryConditions(initial_com=scenario.initial_com))
     return scenario, planner, plan
+
+
+@pytest.fixture(scope="module")
+def tilted(talos):
+    return _paper_plan(paper_tilted(talos), talos)
 
 
 @pytest.fixture(scope="module")
 def flat(talos):
-    scenario = paper_flat(talos)
-    planner = CwcPlanner(
-        scenario.schedule,
-        talos.mass,
-        "talos",
-        nominal_com_height=talos.nominal_com_height,
-        regions="paper-box",
-    )
-    plan = planner.plan(BoundaryConditions(initial_com=scenario.initial_com))
-    return scenario, planner, plan
+    return _paper_plan(paper_flat(talos), talos)
 
 
 def static_stance(talos, mu, rotation=None, n=11):

@@ -12,7 +12,7 @@ Tilted terrain: the objective (eq. 23) is a *sum* over the knots, so with ``ε >
 tilt with μ = 0.4 and the 4-edge inner pyramid leave a static single-support margin of only
 ~12.3, and trading those knots' margin for a smoother CoM pays. The paper reports margins that
 "stay uniformly positive", so the tilted experiment asks for it explicitly with the planner's
-lower bound ``ε >= ε_min = 5`` (:data:`MARGIN_LOWER_BOUNDS`; feasible up to ~12).
+lower bound ``ε >= ε_min = 5`` (``Scenario.margin_lower_bound``; feasible up to ~12).
 """
 
 from __future__ import annotations
@@ -44,8 +44,6 @@ LABELS = {
     "zmp": "ZMP planner",
 }
 _REGIONS = {"cwc-polytope": "paper-box", "cwc-ellipsoid": "paper-ellipsoid"}
-#: ε_min per scenario [Q_w-norm of a wrench] (module docstring); others default to 0.
-MARGIN_LOWER_BOUNDS = {"paper-flat": 0.0, "paper-tilted": 5.0}
 #: Knot counts of the scaling study (Fig. 8), run with the flat experiment.
 SCALING_KNOTS = (100, 250, 500, 1000)
 #: The paper's reported numbers (Sec. IV; Atlas, Intel i7, Mosek 8 beta / Gurobi).
@@ -198,18 +196,23 @@ def _scaling_rows(robot, knots: Sequence[int], repeat: int, progress: bool) -> l
         walk = scaling_walk(int(n), robot)
         for name in ("cwc-polytope", "cwc-ellipsoid"):
             plan, times, _ = _plan_cwc(walk, name, 0.0, repeat)
-            rows.append({
-                "case": f"scaling-{n}",
-                "solver": f"{name.split('-')[1]} ({plan.solver['name']})",
-                "planner": name,
-                "knots": plan.n_knots,
-                "n_variables": plan.solver["n_variables"],
-                "n_paper_variables": plan.solver["n_paper_variables"],
-                "solve_time_s": statistics.median(times),
-                "solve_times_s": times,
-            })
-            _log(progress, f"  scaling {plan.n_knots} knots, {name}: "
-                           f"{rows[-1]['solve_time_s']:.3f} s (median of {repeat})")
+            rows.append(
+                {
+                    "case": f"scaling-{n}",
+                    "solver": f"{name.split('-')[1]} ({plan.solver['name']})",
+                    "planner": name,
+                    "knots": plan.n_knots,
+                    "n_variables": plan.solver["n_variables"],
+                    "n_paper_variables": plan.solver["n_paper_variables"],
+                    "solve_time_s": statistics.median(times),
+                    "solve_times_s": times,
+                }
+            )
+            _log(
+                progress,
+                f"  scaling {plan.n_knots} knots, {name}: "
+                f"{rows[-1]['solve_time_s']:.3f} s (median of {repeat})",
+            )
     return rows
 
 
@@ -298,7 +301,8 @@ def run_comparison(
         repeat: Solves per planner; the reported solve time is their median.
         scaling: Knot counts of the scaling study (Fig. 8); default :data:`SCALING_KNOTS` for
             paper-flat, none otherwise.
-        margin_lower_bound: ε_min of the CWC planners; default :data:`MARGIN_LOWER_BOUNDS`.
+        margin_lower_bound: ε_min of the CWC planners; default the scenario's
+            (``Scenario.margin_lower_bound``: 0 on flat ground, 5 on the tilted course).
 
     Returns:
         The summary (also in ``summary.json``): ``scenario``, ``settings``, ``machine``,
@@ -320,11 +324,7 @@ def run_comparison(
         raise InvalidInputError(f"repeat = {repeat}; expected an integer >= 1.")
     start = time.perf_counter()
     scenario = get_scenario(scenario_name)
-    lower = (
-        MARGIN_LOWER_BOUNDS.get(scenario_name, 0.0)
-        if margin_lower_bound is None
-        else float(margin_lower_bound)
-    )
+    lower = scenario.margin_lower_bound if margin_lower_bound is None else float(margin_lower_bound)
     if scaling is None:
         scaling = SCALING_KNOTS if scenario_name == "paper-flat" else ()
     out_dir = Path(out_dir)
@@ -346,10 +346,13 @@ def run_comparison(
         plan.save(path)
         files["plans"][name] = str(path)
         rec = records[name]
-        _log(progress, f"  {name}: {rec['solver']} {rec['solve_time_s']:.3f} s, margin min "
-                       f"{rec['margin_min']:.3g}, {rec['n_negative_margin']} negative, friction "
-                       f"violations {rec['friction_pyramid']['n_violations']} (pyramid) / "
-                       f"{rec['friction_coulomb']['n_violations']} (Coulomb)")
+        _log(
+            progress,
+            f"  {name}: {rec['solver']} {rec['solve_time_s']:.3f} s, margin min "
+            f"{rec['margin_min']:.3g}, {rec['n_negative_margin']} negative, friction "
+            f"violations {rec['friction_pyramid']['n_violations']} (pyramid) / "
+            f"{rec['friction_coulomb']['n_violations']} (Coulomb)",
+        )
 
     distances = {}
     if "zmp" in plans:
@@ -364,11 +367,11 @@ def run_comparison(
             "knot": knot,
             "t_s": float(zmp_eval.t[knot]),
             "rule": "the ZMP plan's worst friction knot (exact Coulomb cone: largest excess if "
-                    "a knot violates, else largest foot |F_t|/F_n over mu)",
-            "usage": {name: float(ev["coulomb"].friction_usage[knot])
-                      for name, ev in evaluations.items()},
-            "margin": {name: float(ev["pyramid"].margin[knot])
-                       for name, ev in evaluations.items()},
+            "a knot violates, else largest foot |F_t|/F_n over mu)",
+            "usage": {
+                name: float(ev["coulomb"].friction_usage[knot]) for name, ev in evaluations.items()
+            },
+            "margin": {name: float(ev["pyramid"].margin[knot]) for name, ev in evaluations.items()},
         }
     scaling_rows = []
     if scaling:
@@ -436,8 +439,7 @@ def format_summary(summary: dict) -> str:
             f"{rec['n_paper_variables']} / {rec['n_variables']}" if rec["n_variables"] else "-"
         )
         friction = (
-            f"{rec['friction_pyramid']['n_violations']} / "
-            f"{rec['friction_coulomb']['n_violations']}"
+            f"{rec['friction_pyramid']['n_violations']} / {rec['friction_coulomb']['n_violations']}"
         )
         coulomb = rec["friction_coulomb"]
         solver = rec["solver"].replace("zmp-", "")

@@ -223,6 +223,17 @@ class Humanoid:
         """CoM at the nominal configuration [m] (soles on z = 0)."""
         return self.com(self.q_nominal)
 
+    def nominal_com_over(self, left: ContactSurface, right: ContactSurface) -> np.ndarray:
+        """The nominal CoM moved with the stance: over the middle of ``left`` and ``right`` [m].
+
+        The nominal CoM's offset from the middle of the nominal soles' centres is kept.
+        """
+        q = self.q_nominal
+        middle = 0.5 * (
+            self.sole_contact(q, "left", 1.0).center + self.sole_contact(q, "right", 1.0).center
+        )
+        return self.nominal_com + 0.5 * (left.center + right.center) - middle
+
     @property
     def nominal_com_height(self) -> float:
         """CoM height above the soles at the nominal configuration [m]."""

@@ -155,12 +155,7 @@ def paper_tilted(robot: Humanoid | None = None) -> Scenario:
         final_double_support=1.5,
     )
     schedule = ContactSchedule.from_footsteps(left, right, steps, timing)
-    # the nominal CoM, moved with the initial stance (its soles are put exactly on the ground)
-    q = robot.q_nominal
-    nominal_mid = 0.5 * (
-        robot.sole_contact(q, "left", 1.0).center + robot.sole_contact(q, "right", 1.0).center
-    )
-    initial_com = robot.nominal_com + 0.5 * (left.center + right.center) - nominal_mid
+    initial_com = robot.nominal_com_over(left, right)  # soles put exactly on the ground
     return Scenario(
         "paper-tilted",
         robot,

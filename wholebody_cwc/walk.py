@@ -306,11 +306,7 @@ def run_walk(
         steps = DEFAULT_FLAT_STEPS
     left, right, footsteps = footsteps_for_terrain(ground, humanoid, steps)
     schedule = ContactSchedule.from_footsteps(left, right, footsteps, _timing(terrain))
-    q = humanoid.q_nominal
-    nominal_middle = 0.5 * (
-        humanoid.sole_contact(q, "left", 1.0).center + humanoid.sole_contact(q, "right", 1.0).center
-    )
-    initial_com = humanoid.nominal_com + 0.5 * (left.center + right.center) - nominal_middle
+    initial_com = humanoid.nominal_com_over(left, right)
     lap("loading")
 
     if region is None:
