@@ -176,10 +176,16 @@ class ClarabelBackend(QpBackend):
     supports_soc = True
 
     def __init__(self, tolerance: float = 1e-8, max_iterations: int = 500, verbose: bool = False,
-                 gap_tolerance: float | None = None):
-        """Configure; ``gap_tolerance`` (default: ``tolerance``) is Clarabel's duality-gap one."""
+                 gap_tolerance: float = 1e-7):
+        """Configure the feasibility (``tolerance``) and duality-gap tolerances.
+
+        ``gap_tolerance`` is Clarabel's absolute and relative gap tolerance; it bounds the
+        objective's error. On paper-flat 1e-7 moves the optimum by 2e-9 relative to 1e-8, the CoM
+        by < 1 µm, and saves 1-3 of ~21 iterations (SOCP 0.29 -> 0.25 s); the residuals of
+        eq. 11 stay at ``tolerance`` (docs/benchmarks.md).
+        """
         super().__init__(tolerance, max_iterations, verbose)
-        self.gap_tolerance = tolerance if gap_tolerance is None else gap_tolerance
+        self.gap_tolerance = gap_tolerance
 
     def solve(self, problem: QpProblem, initial_guess: np.ndarray | None = None) -> QpSolution:
         """Solve with Clarabel: equalities in a zero cone, the rest in nonnegative / SOC cones."""
