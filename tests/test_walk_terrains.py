@@ -4,6 +4,9 @@ import numpy as np
 import pytest
 
 from wholebody_cwc.contact_schedule import ContactSchedule
+from wholebody_cwc.cwc_planner import CwcPlanner
+from wholebody_cwc.cwc_problem import BoundaryConditions
+from wholebody_cwc.exceptions import PlanningError
 from wholebody_cwc.footstep_plan import footsteps_for_terrain
 from wholebody_cwc.humanoid import Humanoid
 from wholebody_cwc.terrain import Terrain
@@ -94,3 +97,23 @@ def test_talos_tracks_the_zmp_plan_on_the_tilted_course():
     assert report.joint_limit_violation_count == 0
     # the true CWC margin: the ZMP plan still leaves the cone on this course (the paper's claim)
     assert plan.margin.min() < 0
+
+
+def test_derived_region_on_talos_tilted_course_is_diagnosed():
+    """The default (derived) region leaves Talos's 0.45 s tilted double supports no transition.
+
+    The diagnosis must name the phase and knot (its relaxed problem is solved by Clarabel: PIQP
+    needs over 500 iterations on it) and point to a larger region; ``walk`` uses ``gait-box``.
+    """
+    talos = Humanoid.from_name("talos")
+    left, right, steps = footsteps_for_terrain(make_terrain("tilted", talos), talos, None)
+    schedule = ContactSchedule.from_footsteps(left, right, steps, _timing("tilted"))
+    planner = CwcPlanner(
+        schedule, talos.mass, talos.name, nominal_com_height=talos.nominal_com_height
+    )
+    with pytest.raises(PlanningError, match="infeasible schedule: knot") as info:
+        planner.plan(BoundaryConditions(initial_com=talos.nominal_com_over(left, right)))
+    error = info.value
+    assert error.phase is not None and error.knot is not None
+    assert schedule.phase_of_knot[error.knot] == error.phase
+    assert "gait-box" in str(error) and " m in the least-violating plan" in str(error)

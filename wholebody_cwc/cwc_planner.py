@@ -482,14 +482,22 @@ class CwcPlanner:
         the first violated knot is reported with a timing (dynamic) cause.
         """
         problem = self.problem(boundary, weights, relax=True)
-        solution = backend.solve(problem.qp())
-        fallback = DEFAULT_SOCP_SOLVER if self.is_ellipsoidal else DEFAULT_SOLVER
-        if not solution.found and backend.name != fallback:
-            solution = get_backend(fallback).solve(problem.qp())
+        # Clarabel first: the relaxed problem's large slack penalties are badly scaled for PIQP
+        # (> 500 iterations, 13 s, on Talos's tilted course with derived regions; Clarabel:
+        # 64 iterations, 2.6 s); then the caller's backend, then PIQP.
+        names = ["clarabel", backend.name] + ([] if self.is_ellipsoidal else ["piqp"])
+        tried = []
+        for name in dict.fromkeys(names):
+            candidate = backend if name == backend.name else get_backend(name)
+            solution = candidate.solve(problem.qp())
+            tried.append(f"{name}: {solution.raw_status}")
+            if solution.found:
+                break
         if not solution.found:
             return PlanningError(
                 f"the planning problem is infeasible (solver {backend.name}: {raw_status}) and "
-                "the relaxed problem could not be solved either; check the boundary conditions.",
+                f"the relaxed problem could not be solved either ({'; '.join(tried)}); check "
+                "the boundary conditions.",
                 cause="unknown",
             )
         violations = self._violations(problem, solution.x)
@@ -515,17 +523,19 @@ class CwcPlanner:
             )
         else:
             cause = (
-                "timing too short: the CoM cannot reach the next phase's region in time"
+                "timing too short: the CoM cannot reach the next phase's region in time (slow "
+                "the transitions down, or use a larger CoM region, e.g. regions='gait-box')"
                 if first.kind == "com_region"
                 else "timing too short or friction too low: the wrench needed to move between "
                 "the phases leaves the contact wrench cone"
             )
             detail = "the phase can hold the robot at rest, so the transitions are too fast"
+        unit = " m" if first.kind == "com_region" else " (wrench norm, eq. 8)"
         return PlanningError(
             f"infeasible schedule: knot {first.knot} in phase {first.phase} "
             f"({phase.describe()}) violates its {first.kind.replace('_', ' ')} constraint by "
-            f"{first.amount:.3g} in the least-violating plan ({len(violations)} knots violate); "
-            f"{detail}. Likely cause: {cause}. Solver status: {raw_status}.",
+            f"{first.amount:.3g}{unit} in the least-violating plan ({len(violations)} knots "
+            f"violate); {detail}. Likely cause: {cause}. Solver status: {raw_status}.",
             phase=first.phase,
             knot=first.knot,
             cause=cause,
