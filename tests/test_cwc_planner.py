@@ -165,6 +165,19 @@ def test_backends_agree(walk, plan, solver):
     assert np.abs(other.r - plan.r).max() <= 1e-5 * scale * 10
 
 
+def test_piqp_kkt_back_ends_agree_and_bad_name_raises(walk, plan):
+    """PIQP's default ``sparse_ldlt_cond`` and its ``sparse_ldlt`` reach the same optimum."""
+    from wholebody_cwc import SolverError
+    from wholebody_cwc.qp_solvers import PiqpBackend
+
+    planner, boundary = walk
+    other = planner.plan(boundary, solver=PiqpBackend(kkt_solver="sparse_ldlt"))
+    assert other.solver["objective"] == pytest.approx(plan.solver["objective"], rel=1e-9)
+    np.testing.assert_allclose(other.r, plan.r, atol=1e-7)
+    with pytest.raises(SolverError, match="sparse_ldlt_cond"):
+        planner.plan(boundary, solver=PiqpBackend(kkt_solver="cholesky"))
+
+
 def test_resolve_with_new_data_does_not_rebuild(walk):
     planner, boundary = walk
     planner.plan(boundary)

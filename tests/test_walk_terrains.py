@@ -102,8 +102,9 @@ def test_talos_tracks_the_zmp_plan_on_the_tilted_course():
 def test_derived_region_on_talos_tilted_course_is_diagnosed():
     """The default (derived) region leaves Talos's 0.45 s tilted double supports no transition.
 
-    The diagnosis must name the phase and knot (its relaxed problem is solved by Clarabel: PIQP
-    needs over 500 iterations on it) and point to a larger region; ``walk`` uses ``gait-box``.
+    The diagnosis must name the phase and knot (its relaxed problem is badly scaled: PIQP's
+    ``sparse_ldlt`` KKT needed 500 iterations on it) and point to a larger region; ``walk`` uses
+    ``gait-box``.
     """
     talos = Humanoid.from_name("talos")
     left, right, steps = footsteps_for_terrain(make_terrain("tilted", talos), talos, None)

@@ -482,10 +482,10 @@ class CwcPlanner:
         the first violated knot is reported with a timing (dynamic) cause.
         """
         problem = self.problem(boundary, weights, relax=True)
-        # Clarabel first: the relaxed problem's large slack penalties are badly scaled for PIQP
-        # (> 500 iterations, 13 s, on Talos's tilted course with derived regions; Clarabel:
-        # 64 iterations, 2.6 s); then the caller's backend, then PIQP.
-        names = ["clarabel", backend.name] + ([] if self.is_ellipsoidal else ["piqp"])
+        # the caller's backend, then the others: the relaxed problem's large slack penalties are
+        # badly scaled (PIQP with its sparse_ldlt KKT needed > 500 iterations on Talos's tilted
+        # course with derived regions; sparse_ldlt_cond, the default, 62; Clarabel 64)
+        names = [backend.name, "clarabel"] + ([] if self.is_ellipsoidal else ["piqp"])
         tried = []
         for name in dict.fromkeys(names):
             candidate = backend if name == backend.name else get_backend(name)
