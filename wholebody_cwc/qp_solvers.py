@@ -157,10 +157,11 @@ class PiqpBackend(QpBackend):
     """PIQP: proximal interior point, sparse KKT factorization (github.com/PREDICT-EPFL/piqp).
 
     The KKT back-end is ``sparse_ldlt_cond`` (inequality rows condensed into the variables'
-    block): on every planning QP measured it takes the same iterations as PIQP's default
-    ``sparse_ldlt`` and 10-40 % less time, and it solves the badly scaled relaxed problems
-    (``relax=True``) that ``sparse_ldlt`` does not (Talos's tilted course with derived regions:
-    62 iterations and 1.2 s against 500 iterations and 13.7 s): docs/benchmarks.md.
+    block): on 40 planning QPs it takes the same iterations as PIQP's default ``sparse_ldlt``
+    and 5-50 % less time on 36 of them (paper-flat 0.22 -> 0.19 s), and it solves badly scaled
+    relaxed problems (``relax=True``) that ``sparse_ldlt`` does not (Talos's tilted course with
+    derived regions: 62 iterations and 1.2 s against 500 iterations and 13.7 s):
+    docs/benchmarks.md.
     """
 
     name = "piqp"
