@@ -85,7 +85,7 @@ def _run_cvxpy(case: str, plan_dict: dict, repeat: int) -> dict:
 
 def run_benchmarks(
     solvers=("piqp", "clarabel", "proxsuite"),
-    repeat: int = 3,
+    repeat: int = 5,
     scaling=SCALING_KNOTS,
     cvxpy: bool = True,
     progress: bool = True,

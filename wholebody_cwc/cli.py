@@ -228,7 +228,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="benchmark the planner's backends (table + JSON)")
     bench.add_argument("--json", type=Path, default=None, help="write the rows to this JSON file")
-    bench.add_argument("--repeat", type=int, default=3, help="runs per row (median; default 3)")
+    bench.add_argument("--repeat", type=int, default=5, help="runs per row (median; default 5)")
     bench.add_argument(
         "--solvers",
         default="piqp,clarabel,proxsuite",

@@ -63,8 +63,9 @@ class ProxsuiteBackend(QpBackend):
         screen_slack: Slack threshold of ``screen_rows``. Default 1e-3.
         time_limit: Wall-clock limit [s] for each ProxQP run, enforced by running it in a forked
             child process that is killed when it expires (status ``"max_iterations"``, no ``x``).
-            ``None`` runs ProxQP in this process without a limit. Default 60. Where ``fork`` is
-            not available (Windows) ProxQP runs in-process without a limit.
+            ``None`` runs ProxQP in this process without a limit. Default 300: on paper-flat
+            (549 knots, box regions) ProxQP's MatrixFree backend needs ~110 s. Where ``fork``
+            is not available (Windows) ProxQP runs in-process without a limit.
         infeasibility_detection: Use ProxQP's infeasibility test. Off by default because of the
             sign error above; when on, a ``PROXQP_PRIMAL_INFEASIBLE`` is accepted only if the
             returned certificate passes the correct Farkas test (otherwise status ``"failed"``).
@@ -86,7 +87,7 @@ class ProxsuiteBackend(QpBackend):
         warm_start: str | None = "piqp",
         screen_rows: bool = True,
         screen_slack: float = 1e-3,
-        time_limit: float | None = 60.0,
+        time_limit: float | None = 300.0,
         infeasibility_detection: bool = False,
         rho: float | None = None,
         mu_in: float | None = None,
