@@ -117,6 +117,8 @@ def _compare(args) -> int:
 def _bench(args) -> int:
     from .benchmark import SCALING_KNOTS, format_table, run_benchmarks, save_json
 
+    if args.solvers is None:  # ProxSuite's row takes ~100 s: not in a quick run
+        args.solvers = "piqp,clarabel" if args.quick else "piqp,clarabel,proxsuite"
     solvers = tuple(args.solvers.split(","))
     scaling = SCALING_KNOTS if not args.quick else (250, 500)
     result = run_benchmarks(solvers, repeat=args.repeat, scaling=scaling, cvxpy=not args.no_cvxpy)
@@ -231,10 +233,16 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--repeat", type=int, default=5, help="runs per row (median; default 5)")
     bench.add_argument(
         "--solvers",
-        default="piqp,clarabel,proxsuite",
-        help="comma-separated backends for paper-flat",
+        default=None,
+        help="comma-separated backends for paper-flat (default piqp,clarabel,proxsuite; "
+        "--quick: piqp,clarabel)",
     )
-    bench.add_argument("--quick", action="store_true", help="only scaling-250 and scaling-500")
+    bench.add_argument(
+        "--quick",
+        action="store_true",
+        help="only scaling-250 and scaling-500, and no ProxSuite row unless --solvers names it "
+        "(ProxSuite needs ~100 s on paper-flat)",
+    )
     bench.add_argument("--no-cvxpy", action="store_true", help="skip the cvxpy-clarabel row")
     bench.set_defaults(func=_bench)
     return parser
