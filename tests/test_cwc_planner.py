@@ -20,7 +20,7 @@ from wholebody_cwc import (
     PlanningError,
     paper_box_regions,
 )
-from wholebody_cwc.scenarios import flat_walk_footsteps
+from wholebody_cwc.scenarios import flat_walk_footsteps, get_scenario
 from wholebody_cwc.spatial import rotation_about_axis
 
 TIMING = GaitTiming(
@@ -396,3 +396,35 @@ def test_derived_region_plans_are_consistent(talos, regions):
             plan.margin[i], rel=1e-5, abs=1e-5)
     np.testing.assert_allclose(plan.r[0], talos.nominal_com, atol=1e-7)
     np.testing.assert_allclose(plan.rd[-1], 0.0, atol=1e-7)
+
+
+def test_region_kinds_polytope_and_ellipsoid(tmp_path):
+    """``--region polytope|ellipsoid`` picks that kind of the default region's family."""
+    from wholebody_cwc import InvalidInputError
+    from wholebody_cwc.cli import main
+    from wholebody_cwc.cwc_planner import region_of_kind
+
+    assert region_of_kind("ellipsoid") == "derived-ellipsoid"
+    assert region_of_kind("ellipsoid", "paper-box") == "paper-ellipsoid"
+    assert region_of_kind("polytope", "paper-ellipsoid") == "paper-box"
+    assert region_of_kind("polytope", "gait-box") == "gait-box"
+    assert region_of_kind("kinematic", "paper-box") == "kinematic"
+    with pytest.raises(InvalidInputError, match="gait-box has no ellipsoidal variant"):
+        region_of_kind("ellipsoid", "gait-box")
+
+    out = tmp_path / "plan.json"
+    command = ["plan", "--scenario", "paper-tilted", "--region", "ellipsoid", "--out", str(out)]
+    assert main(command) == 0
+    written = CentroidalPlan.load(out)
+    assert written.com_region["kind"] == "ellipsoid"
+    # the scenario's region is the paper box: its ellipsoid variant is the paper's ellipsoid
+    scenario = get_scenario("paper-tilted")
+    reference = CwcPlanner(
+        scenario.schedule,
+        scenario.robot.mass,
+        scenario.robot.name,
+        regions="paper-ellipsoid",
+        margin_lower_bound=scenario.margin_lower_bound,
+        nominal_com_height=scenario.robot.nominal_com_height,
+    ).plan(BoundaryConditions(initial_com=scenario.initial_com))
+    assert written.solver["objective"] == pytest.approx(reference.solver["objective"], rel=1e-9)

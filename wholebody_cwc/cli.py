@@ -8,6 +8,7 @@ import time
 import warnings
 from pathlib import Path
 
+from .cwc_planner import REGION_KINDS, REGION_NAMES
 from .exceptions import WholeBodyCwcError
 
 
@@ -39,7 +40,7 @@ def _info(args) -> int:
 
 
 def _plan(args) -> int:
-    from .cwc_planner import CwcPlanner
+    from .cwc_planner import CwcPlanner, region_of_kind
     from .cwc_problem import BoundaryConditions
     from .scenarios import get_scenario
 
@@ -61,7 +62,7 @@ def _plan(args) -> int:
             scenario.schedule,
             robot.mass,
             robot.name,
-            regions=args.region or scenario.region,
+            regions=region_of_kind(args.region or scenario.region, scenario.region),
             margin_lower_bound=scenario.margin_lower_bound,
             nominal_com_height=robot.nominal_com_height,
         )
@@ -128,7 +129,7 @@ def _bench(args) -> int:
     return 0
 
 
-REGIONS = ["derived", "derived-ellipsoid", "kinematic", "gait-box", "paper-box", "paper-ellipsoid"]
+REGIONS = list(REGION_NAMES + REGION_KINDS)
 SOLVER_HELP = "QP backend: piqp, proxsuite, clarabel (default: piqp; clarabel for ellipsoids)"
 
 

@@ -34,6 +34,33 @@ REGION_NAMES = (
     "paper-box",
     "paper-ellipsoid",
 )
+#: Region kinds accepted wherever a region name is (``--region polytope|ellipsoid``): the
+#: polytope or ellipsoid of a base region's family (:func:`region_of_kind`).
+REGION_KINDS = ("polytope", "ellipsoid")
+_FAMILIES = (("derived", "derived-ellipsoid"), ("paper-box", "paper-ellipsoid"))
+
+
+def region_of_kind(name: str, base: str = "derived") -> str:
+    """``name`` itself, or for a kind (``"polytope"``, ``"ellipsoid"``) that kind of ``base``.
+
+    ``base`` is the region the caller would use by default (e.g. a scenario's): ``"ellipsoid"``
+    with ``base="paper-box"`` is ``"paper-ellipsoid"``, with ``base="derived"`` it is
+    ``"derived-ellipsoid"``; ``"polytope"`` maps back the same way and keeps polytope bases.
+
+    Raises:
+        InvalidInputError: ``base`` has no ellipsoidal variant (``gait-box``, ``kinematic``).
+    """
+    if name not in REGION_KINDS:
+        return name
+    for polytope, ellipsoid in _FAMILIES:
+        if base in (polytope, ellipsoid):
+            return polytope if name == "polytope" else ellipsoid
+    if name == "polytope":
+        return base
+    raise InvalidInputError(
+        f"region 'ellipsoid' of {base!r}: {base} has no ellipsoidal variant; use "
+        "'derived-ellipsoid' or 'paper-ellipsoid'."
+    )
 
 
 def named_regions(
@@ -140,7 +167,8 @@ class CwcPlanner:
         regions: CoM region per phase (list of :class:`ComPolytope` or of
             :class:`ComEllipsoid`), or a name of :data:`REGION_NAMES`: ``"derived"`` (default:
             from the robot's kinematics, needs ``robot`` to be a registry name),
-            ``"derived-ellipsoid"``, ``"paper-box"``, ``"paper-ellipsoid"``.
+            ``"derived-ellipsoid"``, ``"paper-box"``, ``"paper-ellipsoid"``, or a kind of
+            :data:`REGION_KINDS` (``"polytope"``: derived, ``"ellipsoid"``: derived-ellipsoid).
         nominal_com_height: Robot CoM height above the soles [m], to scale the paper's box.
         disturbance_norm: Q_w (6, 6); identity by default (Sec. IV-A).
         disturbance_points: p_w per knot (N, 3) [m]; default: the middle of the stance soles.
@@ -192,10 +220,12 @@ class CwcPlanner:
         self.n_edges, self.pyramid = n_edges, pyramid
         self.region_notes: list[str] = []
         if isinstance(regions, str):
+            regions = region_of_kind(regions)
             if regions not in REGION_NAMES:
                 raise InvalidInputError(
-                    f"regions = {regions!r}; expected one of {', '.join(REGION_NAMES)} or a list "
-                    "of ComPolytope / ComEllipsoid (one per phase)."
+                    f"regions = {regions!r}; expected one of "
+                    f"{', '.join(REGION_NAMES + REGION_KINDS)} or a list of ComPolytope / "
+                    "ComEllipsoid (one per phase)."
                 )
             if regions in ("derived", "derived-ellipsoid", "kinematic"):
                 regions = self._derived_regions(regions, nominal_com_height)

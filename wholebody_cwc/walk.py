@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .contact_schedule import ContactSchedule, GaitTiming
-from .cwc_planner import CwcPlanner
+from .cwc_planner import CwcPlanner, region_of_kind
 from .cwc_problem import BoundaryConditions
 from .exceptions import InvalidInputError
 from .humanoid import Humanoid
@@ -270,7 +270,8 @@ def run_walk(
             ``stairs``.
         steps: Number of footsteps (flat default 6; other terrains: all their footholds).
         planner: ``cwc`` or ``zmp``.
-        region: CoM region of the CWC planner (a name of ``cwc_planner.REGION_NAMES``); None:
+        region: CoM region of the CWC planner (a name of ``cwc_planner.REGION_NAMES``, or
+            ``polytope`` / ``ellipsoid``: that kind of the default region); None:
             ``derived``, but ``gait-box`` on the tilted course: there the derived region
             (kinematic ∩ gait box) leaves Talos's 0.45 s double supports no feasible transition,
             and the kinematic region alone makes the |k_G|_1 bound so loose that the plan's
@@ -309,8 +310,8 @@ def run_walk(
     initial_com = humanoid.nominal_com_over(left, right)
     lap("loading")
 
-    if region is None:
-        region = "gait-box" if terrain == "tilted" else "derived"
+    default_region = "gait-box" if terrain == "tilted" else "derived"
+    region = region_of_kind(region or default_region, default_region)
     if planner == "cwc":
         cwc = CwcPlanner(
             schedule,
