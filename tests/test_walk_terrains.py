@@ -3,19 +3,17 @@
 import numpy as np
 import pytest
 
-from wholebody_cwc.contact_schedule import ContactSchedule
 from wholebody_cwc.cwc_planner import CwcPlanner
 from wholebody_cwc.cwc_problem import BoundaryConditions
 from wholebody_cwc.exceptions import PlanningError
-from wholebody_cwc.footstep_plan import footsteps_for_terrain
 from wholebody_cwc.humanoid import Humanoid
 from wholebody_cwc.terrain import Terrain
 from wholebody_cwc.walk import (
-    _timing,
     ankle_roll_limit_deg,
     make_terrain,
     run_walk,
     tilted_course_size,
+    walk_schedule,
 )
 from wholebody_cwc.zmp_baseline import support_heights
 
@@ -70,16 +68,14 @@ def test_g1_walks_its_tilted_course():
 
 def test_zmp_height_follows_the_lower_stance_sole():
     talos = Humanoid.from_name("talos")
-    left, right, steps = footsteps_for_terrain(make_terrain("tilted", talos), talos)
-    schedule = ContactSchedule.from_footsteps(left, right, steps, _timing("tilted"))
+    _, _, _, schedule = walk_schedule("tilted", talos)
     times, heights = support_heights(schedule)
     for phase in schedule.phases:
         low = min(c.center[2] for c in phase.contacts)
         if phase.kind == "double":
             np.testing.assert_allclose(np.interp([phase.start, phase.end], times, heights), low)
     # flat ground: one height
-    left, right, steps = footsteps_for_terrain(make_terrain("flat"), talos, 4)
-    flat = ContactSchedule.from_footsteps(left, right, steps, _timing("flat"))
+    _, _, _, flat = walk_schedule("flat", talos, 4)
     np.testing.assert_array_equal(support_heights(flat)[1], 0.0)
 
 
@@ -107,8 +103,7 @@ def test_derived_region_on_talos_tilted_course_is_diagnosed():
     ``gait-box``.
     """
     talos = Humanoid.from_name("talos")
-    left, right, steps = footsteps_for_terrain(make_terrain("tilted", talos), talos, None)
-    schedule = ContactSchedule.from_footsteps(left, right, steps, _timing("tilted"))
+    _, left, right, schedule = walk_schedule("tilted", talos)
     planner = CwcPlanner(
         schedule, talos.mass, talos.name, nominal_com_height=talos.nominal_com_height
     )

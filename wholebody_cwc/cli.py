@@ -118,9 +118,9 @@ def _compare(args) -> int:
 def _bench(args) -> int:
     from .benchmark import SCALING_KNOTS, format_table, run_benchmarks, save_json
 
-    if args.solvers is None:  # ProxSuite's row takes ~100 s: not in a quick run
-        args.solvers = "piqp,clarabel" if args.quick else "piqp,clarabel,proxsuite"
-    solvers = tuple(args.solvers.split(","))
+    # ProxSuite's row takes ~100 s: not in a quick run unless asked for
+    default = "piqp,clarabel" if args.quick else "piqp,clarabel,proxsuite"
+    solvers = tuple((args.solvers or default).split(","))
     scaling = SCALING_KNOTS if not args.quick else (250, 500)
     result = run_benchmarks(solvers, repeat=args.repeat, scaling=scaling, cvxpy=not args.no_cvxpy)
     print(format_table(result))

@@ -127,8 +127,12 @@ def _finite_bounds(problem: QpProblem) -> tuple[sp.csc_matrix, np.ndarray]:
     return rows, np.concatenate([-problem.x_lb[lower], problem.x_ub[upper]])
 
 
+#: PIQP's KKT back-end used by default (see :class:`PiqpBackend`).
+PIQP_KKT_SOLVER = "sparse_ldlt_cond"
+
+
 def solve_with_piqp(problem: QpProblem, tolerance: float, max_iterations: int = 500,
-                    verbose: bool = False, kkt_solver: str = "sparse_ldlt_cond"):
+                    verbose: bool = False, kkt_solver: str = PIQP_KKT_SOLVER):
     """Set up and run ``piqp.SparseSolver`` on ``problem``; returns ``(solver, status)``.
 
     Raises:
@@ -167,7 +171,7 @@ class PiqpBackend(QpBackend):
     name = "piqp"
 
     def __init__(self, tolerance: float = 1e-8, max_iterations: int = 500, verbose: bool = False,
-                 kkt_solver: str = "sparse_ldlt_cond"):
+                 kkt_solver: str = PIQP_KKT_SOLVER):
         """Configure; ``kkt_solver`` names a ``piqp.KKTSolver`` member."""
         super().__init__(tolerance, max_iterations, verbose)
         self.kkt_solver = kkt_solver

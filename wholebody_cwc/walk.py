@@ -215,6 +215,24 @@ def _timing(terrain_name: str) -> GaitTiming:
     )
 
 
+def walk_schedule(terrain: str, robot: Humanoid, steps: int | None = None):
+    """The walk's terrain, initial soles and contact schedule: ``(terrain, left, right, schedule)``.
+
+    Footsteps from :func:`footstep_plan.footsteps_for_terrain` on :func:`make_terrain`'s course,
+    timed by the terrain's gait (slower steps on blocks and stairs); ``steps`` footsteps (None:
+    6 on flat ground, every foothold elsewhere).
+    """
+    from .footstep_plan import footsteps_for_terrain
+
+    ground = make_terrain(terrain, robot)
+    if steps is None and terrain == "flat":
+        steps = DEFAULT_FLAT_STEPS
+    left, right, footsteps = footsteps_for_terrain(ground, robot, steps)
+    return ground, left, right, ContactSchedule.from_footsteps(
+        left, right, footsteps, _timing(terrain)
+    )
+
+
 def _overlay(result_plan, terrain, evaluation, motion):
     from .visualization import SceneOverlay
 
@@ -285,7 +303,6 @@ def run_walk(
     Returns:
         A :class:`WalkResult`.
     """
-    from .footstep_plan import footsteps_for_terrain
     from .trajectory_evaluation import evaluate_plan
     from .whole_body_tracker import track_plan
     from .zmp_baseline import plan_zmp
@@ -302,11 +319,7 @@ def run_walk(
         clock = now
 
     humanoid = robot if isinstance(robot, Humanoid) else Humanoid.from_name(robot)
-    ground = make_terrain(terrain, humanoid)
-    if steps is None and terrain == "flat":
-        steps = DEFAULT_FLAT_STEPS
-    left, right, footsteps = footsteps_for_terrain(ground, humanoid, steps)
-    schedule = ContactSchedule.from_footsteps(left, right, footsteps, _timing(terrain))
+    ground, left, right, schedule = walk_schedule(terrain, humanoid, steps)
     initial_com = humanoid.nominal_com_over(left, right)
     lap("loading")
 
