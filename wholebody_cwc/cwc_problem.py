@@ -597,7 +597,8 @@ class CwcProblem:
     def qp(self) -> QpProblem:
         """The assembled QP (shares arrays with this builder)."""
         return QpProblem(
-            self.P, self.c, self.A, self.b, self.G, self.h, self.x_lb, self.x_ub, self.soc
+            self.P, self.c, self.A, self.b, self.G, self.h, self.x_lb, self.x_ub, self.soc,
+            self.block,
         )
 
     def unpack(self, x: np.ndarray) -> dict[str, np.ndarray]:

@@ -36,6 +36,8 @@ class QpProblem:
         soc: Optional second-order cones ``(F, g, dims)``: ``g - F x`` lies in the product of
             second-order cones of sizes ``dims`` (``{(t, u) | |u| <= t}`` each, rows stacked in
             order); only backends with ``supports_soc`` accept them.
+        knot_block: Variables a knot when the QP is knot-banded (rows touch one knot, or two
+            consecutive ones for equalities): the ``knot-ipm`` backend uses it.
     """
 
     P: sp.csc_matrix
@@ -47,6 +49,7 @@ class QpProblem:
     x_lb: np.ndarray
     x_ub: np.ndarray
     soc: tuple | None = None
+    knot_block: int | None = None
 
     @property
     def n_variables(self) -> int:
@@ -270,8 +273,16 @@ def _proxsuite_backend() -> type[QpBackend]:
     return ProxsuiteBackend
 
 
-#: Backend classes by name (ProxSuite's adapter lives in :mod:`wholebody_cwc.proxsuite_backend`).
+def _knot_ipm_backend() -> type[QpBackend]:
+    from .knot_ipm import KnotIpmBackend
+
+    return KnotIpmBackend
+
+
+#: Backend classes by name (ProxSuite's adapter lives in :mod:`wholebody_cwc.proxsuite_backend`,
+#: the structure-exploiting interior point in :mod:`wholebody_cwc.knot_ipm`).
 BACKENDS = {
+    "knot-ipm": _knot_ipm_backend,
     "piqp": lambda: PiqpBackend,
     "proxsuite": _proxsuite_backend,
     "clarabel": lambda: ClarabelBackend,
@@ -288,7 +299,8 @@ def get_backend(name: str | QpBackend, **options) -> QpBackend:
         return name
     if name not in BACKENDS:
         raise SolverError(f"unknown solver {name!r}; choose one of {', '.join(BACKENDS)}.")
-    module = {"piqp": "piqp", "proxsuite": "proxsuite", "clarabel": "clarabel"}[name]
+    module = {"knot-ipm": "numba", "piqp": "piqp", "proxsuite": "proxsuite",
+              "clarabel": "clarabel"}[name]
     try:
         __import__(module)
     except ImportError as error:

@@ -1,0 +1,433 @@
+"""A primal-dual interior point written for the structure of the CWC program (backend ``knot-ipm``).
+
+The planning QP of :mod:`wholebody_cwc.cwc_problem` is *knot-banded*: variables come in blocks
+of ``b`` a knot, every inequality row (eqs. 10, 14, 18) touches one knot, every equality row
+(eq. 11) two consecutive knots, the boundary conditions pin single variables, and the cost is
+separable by knot. General sparse solvers (PIQP, Clarabel) factor its KKT system with a generic
+sparse LDL^T; this one uses the structure:
+
+1. **Condensing.** With ``D = Z S^-1``, the Hessian ``H = P + G^T D G`` is block-diagonal, one
+   ``b x b`` block a knot, and each block splits into independent *components* (for the box
+   reduction: ``(ε, r_x, r_y, r̈, k̇_O)`` from the margin rows, ``r_z`` from the region rows,
+   ``(s, u, ṙ, k_O)`` from the momentum rows). Each component is factored (Cholesky) with its
+   *link* variables (those in eq. 11) last.
+2. **Schur complement on eq. 11.** Only ``M = (H^-1)_LL`` on the 15 link variables of a knot
+   enters ``S = A H^-1 A^T``, which is block-tridiagonal with 9 x 9 blocks (one per interval):
+   a block Cholesky over the horizon, linear in the number of knots.
+3. **Mehrotra predictor-corrector** on ``min ½ x^T P x + c^T x, A x = b, G x + s = h, s >= 0``
+   (variable bounds are rows of G; rows of G scaled to unit max-norm). Pinned variables
+   (boundary conditions) are eliminated: their step is zero.
+
+The per-knot work is compiled with numba (:mod:`wholebody_cwc.knot_ipm_kernels`, cached on disk;
+the first call of a new installation compiles for ~10 s). A QP without this structure, or one the
+method does not solve within its iteration limit, is handed to PIQP (``raw_status`` says so), so
+infeasible schedules keep PIQP's infeasibility certificate and the planner's diagnosis.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from .exceptions import SolverError
+from .qp_solvers import QpBackend, QpProblem, QpSolution, _finite_bounds
+
+
+class KnotStructureError(SolverError):
+    """The QP is not knot-banded (see :mod:`wholebody_cwc.knot_ipm`)."""
+
+
+class KnotBandedQp:
+    """The structure of a knot-banded QP, analysed once (vectorized numpy).
+
+    Args:
+        problem: The QP (``problem.knot_block`` variables a knot).
+
+    Raises:
+        KnotStructureError: a row couples non-consecutive knots, the cost couples knots, or the
+            problem has second-order cones.
+    """
+
+    def __init__(self, problem: QpProblem):
+        """Permute variables knot by knot, split rows by component and link (see the class)."""
+        b = problem.knot_block
+        n = problem.n_variables
+        if problem.soc is not None:
+            raise KnotStructureError("knot-ipm solves QPs only (no second-order cones).")
+        if not b or n % b or n // b < 2:
+            raise KnotStructureError(
+                f"{n} variables are not a whole number (>= 2) of knot blocks of {b}."
+            )
+        N = n // b
+        self.n, self.b, self.N = n, b, N
+        A = problem.A.tocsr()
+        A.sum_duplicates()
+        row_nnz = np.diff(A.indptr)
+        if np.any(row_nnz == 0):
+            raise KnotStructureError("the QP has an empty equality row.")
+        # ---- pinned variables: equality rows with one entry
+        single = np.flatnonzero(row_nnz == 1)
+        fixed_var = A.indices[A.indptr[single]]
+        fixed_val = problem.b[single] / A.data[A.indptr[single]]
+        if len(np.unique(fixed_var)) != len(fixed_var):
+            raise KnotStructureError("a variable is pinned by two equality rows.")
+        # ---- link rows: between knots l and l + 1 (or within one knot)
+        multi = np.flatnonzero(row_nnz > 1)
+        Am = A[multi].tocoo()
+        knot_of_entry = Am.col // b
+        low = np.full(len(multi), N)
+        np.minimum.at(low, Am.row, knot_of_entry)
+        high = np.zeros(len(multi), dtype=int)
+        np.maximum.at(high, Am.row, knot_of_entry)
+        if np.any(high - low > 1):
+            raise KnotStructureError("an equality row couples non-consecutive knots.")
+        link = np.minimum(low, N - 2)
+        counts = np.bincount(link, minlength=N - 1)
+        nE = int(counts.max()) if len(multi) else 1
+        order = np.argsort(link, kind="stable")
+        slot = np.empty(len(multi), dtype=int)
+        slot[order] = np.arange(len(multi)) - np.repeat(np.cumsum(counts) - counts, counts)
+        pad = np.ones((N - 1, nE), dtype=np.bool_)
+        pad[link, slot] = False
+        # ---- inequalities: G and finite bounds, rows scaled to unit max-norm
+        bounds, bound_rhs = _finite_bounds(problem)
+        G = sp.vstack([problem.G, bounds]).tocoo()
+        h = np.concatenate([problem.h, bound_rhs])
+        m = G.shape[0]
+        keep = G.data != 0
+        g_row, g_col, g_val = G.row[keep], G.col[keep], G.data[keep]
+        row_knot = np.full(m, -1)
+        row_knot[g_row] = g_col // b
+        if np.any(row_knot[g_row] != g_col // b):
+            raise KnotStructureError("an inequality row touches two knots.")
+        if np.any(row_knot < 0):
+            raise KnotStructureError("the QP has an empty inequality row.")
+        scale = np.zeros(m)
+        np.maximum.at(scale, g_row, np.abs(g_val))
+        self.row_norm = scale  # max |coefficient| of every row: residuals in the QP's units
+        scale = 1.0 / scale
+        g_val = g_val * scale[g_row]
+        h = h * scale
+        P = problem.P.tocoo()
+        if np.any(P.row // b != P.col // b):
+            raise KnotStructureError("the cost couples two knots.")
+        # ---- components of a knot block (sparsity pattern of P + G^T G, all knots together)
+        local = g_col % b
+        pattern = sp.csr_matrix(
+            (np.ones(len(g_row)), (g_row, local)), (m, b)
+        )
+        pattern = (pattern.T @ pattern + sp.csr_matrix(
+            (np.ones(P.nnz), (P.row % b, P.col % b)), (b, b)) + sp.eye(b)).tocsr()
+        n_components, labels = connected_components(pattern, directed=False)
+        is_link = np.zeros(b, dtype=bool)
+        is_link[Am.col % b] = True
+        perm, comp_s, comp_m, comp_e, comp_l, link_vars = [], [], [], [], [], []
+        for comp in range(n_components):
+            members = np.flatnonzero(labels == comp)
+            comp_s.append(len(perm))
+            perm += members[~is_link[members]].tolist()
+            comp_m.append(len(perm))
+            comp_l.append(len(link_vars))
+            perm += members[is_link[members]].tolist()
+            link_vars += members[is_link[members]].tolist()
+            comp_e.append(len(perm))
+        perm = np.array(perm)
+        position = np.empty(b, dtype=int)
+        position[perm] = np.arange(b)
+        self.perm, self.position = perm, position
+        as_int = lambda v: np.asarray(v, dtype=np.int64)  # noqa: E731
+        self.comp_s, self.comp_m, self.comp_e, self.comp_l = map(
+            as_int, (comp_s, comp_m, comp_e, comp_l)
+        )
+        nL = len(link_vars)
+        link_index = np.full(b, -1)
+        link_index[link_vars] = np.arange(nL)
+        self.link_pos = as_int(position[link_vars])
+        # new column of every old column: knot-major, permuted inside the block
+        self.new_col = (np.arange(n) // b) * b + position[np.arange(n) % b]
+        col = self.new_col
+        # ---- sparse matrices in the permuted order (for residuals)
+        self.G = sp.csr_matrix((g_val, (g_row, col[g_col])), (m, n))
+        self.GT = self.G.T.tocsr()
+        self.h = h
+        flat_row = link * nE + slot
+        self.A = sp.csr_matrix(
+            (Am.data, (flat_row[Am.row], col[Am.col])), ((N - 1) * nE, n)
+        )
+        self.AT = self.A.T.tocsr()
+        self.bvec = np.zeros((N - 1) * nE)
+        self.bvec[flat_row] = problem.b[multi]
+        self.P = sp.csr_matrix((P.data, (col[P.row], col[P.col])), (n, n))
+        self.c = np.empty(n)
+        self.c[col] = problem.c
+        # ---- E blocks of the Schur complement, sparse: (link, slot, term)
+        minus = knot_of_entry == link[Am.row]
+        terms = np.zeros((N - 1, nE), dtype=int)
+        e_row, e_slot = link[Am.row], slot[Am.row]
+        n_terms = 1
+        idx = {}
+        for side, mask in (("m", minus), ("p", ~minus)):
+            key = e_row[mask] * nE + e_slot[mask]
+            order = np.argsort(key, kind="stable")
+            key_sorted = key[order]
+            first = np.searchsorted(key_sorted, key_sorted, side="left")
+            term = np.empty(len(key), dtype=int)
+            term[order] = np.arange(len(key)) - first
+            idx[side] = (mask, term)
+            if len(term):
+                n_terms = max(n_terms, int(term.max()) + 1)
+        del terms
+        self.fixed = np.zeros(n, dtype=bool)
+        self.fixed[col[fixed_var]] = True
+        self.fixed_col = col[fixed_var]
+        self.fixed_val = fixed_val
+        arrays = {}
+        for side in ("m", "p"):
+            mask, term = idx[side]
+            e_idx = np.zeros((N - 1, nE, n_terms), dtype=np.int64)
+            e_val = np.zeros((N - 1, nE, n_terms))
+            value = Am.data[mask].copy()
+            value[np.isin(Am.col[mask], fixed_var)] = 0.0  # pinned: their step is zero
+            e_idx[e_row[mask], e_slot[mask], term] = link_index[Am.col[mask] % b]
+            e_val[e_row[mask], e_slot[mask], term] = value
+            arrays[side] = (e_idx, e_val)
+        self.Em_idx, self.Em_val = arrays["m"]
+        self.Ep_idx, self.Ep_val = arrays["p"]
+        self.pad = pad
+        self.fixed_knot = as_int(self.fixed_col // b)
+        self.fixed_idx = as_int(self.fixed_col % b)
+        # ---- rows per component, grouped by knot, coefficients column-major
+        component_of = np.empty(b, dtype=int)
+        for comp in range(n_components):
+            component_of[self.comp_s[comp] : self.comp_e[comp]] = comp
+        local_new = position[local]
+        row_comp = np.empty(m, dtype=int)
+        row_comp[g_row] = component_of[local_new]
+        order = np.lexsort((row_knot, row_comp))
+        sizes = self.comp_e - self.comp_s
+        offset_in_order = np.empty(m, dtype=int)
+        offset_in_order[order] = np.arange(m)
+        VT = np.zeros((int(sizes.max()), m))
+        VT[local_new - self.comp_s[row_comp[g_row]], offset_in_order[g_row]] = g_val
+        group = row_comp * N + row_knot
+        boundaries = np.searchsorted(group[order], np.arange(n_components * N + 1))
+        self.ptr = as_int(
+            [boundaries[comp * N : (comp + 1) * N + 1] for comp in range(n_components)]
+        )
+        self.rows = as_int(order)
+        self.VT = VT
+        counts_per_group = np.diff(boundaries)
+        self.W = np.zeros((int(sizes.max()) + 1, max(int(counts_per_group.max()), 1)))
+        self.comp_n = as_int(sizes)
+        # cost entries in blocks
+        self.p_knot = as_int(col[P.row] // b)
+        self.p_i = as_int(col[P.row] % b)
+        self.p_j = as_int(col[P.col] % b)
+        lower_tri = self.p_i >= self.p_j
+        self.p_knot, self.p_i, self.p_j = (v[lower_tri] for v in (self.p_knot, self.p_i, self.p_j))
+        self.p_val = P.data[lower_tri]
+        self.H = np.zeros((N, b, b))
+        self.M = np.zeros((N, nL, nL))
+        self.Sd = np.zeros((N - 1, nE, nE))
+        self.C = np.zeros((N - 1, nE, nE))
+        self.nE, self.nL, self.m = nE, nL, m
+
+    def original(self, x: np.ndarray) -> np.ndarray:
+        """A vector in the problem's own variable order."""
+        return x[self.new_col]
+
+    def factor(self, d: np.ndarray, rho: float, delta: float, floor: float) -> float:
+        """Condense with weights ``d`` (one per row of G) and factor the KKT system.
+
+        Returns ``ρ max|(H^-1)_LL|``: at most 1 in exact arithmetic, larger (or inf) when rounding
+        spoiled the factors.
+        """
+        from . import knot_ipm_kernels as kernels
+
+        kernels.condense(
+            self.H, self.p_knot, self.p_i, self.p_j, self.p_val, rho, d, self.comp_s,
+            self.comp_n, self.ptr, self.rows, self.VT, self.W, self.fixed_knot, self.fixed_idx,
+        )
+        return kernels.factor(
+            self.H, self.comp_s, self.comp_m, self.comp_e, self.comp_l, self.M, self.Em_idx,
+            self.Em_val, self.Ep_idx, self.Ep_val, rho, delta, self.pad, self.Sd, self.C, floor,
+        )
+
+    def kkt(self, rx: np.ndarray, ry: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Solve the factored KKT system for right-hand sides ``rx`` (n,) and ``ry``."""
+        from . import knot_ipm_kernels as kernels
+
+        rx = np.where(self.fixed, 0.0, rx)
+        dx = np.empty((self.N, self.b))
+        dy = np.empty((self.N - 1, self.nE))
+        kernels.kkt_solve(
+            self.H, self.comp_s, self.comp_e, self.link_pos, self.Em_idx, self.Em_val,
+            self.Ep_idx, self.Ep_val, self.Sd, self.C, rx.reshape(self.N, self.b),
+            ry.reshape(self.N - 1, self.nE), dx, dy,
+        )
+        return dx.reshape(-1), dy.reshape(-1)
+
+
+def _refined_kkt(qp: KnotBandedQp, d: np.ndarray, rx: np.ndarray, ry: np.ndarray,
+                 primal_target: float, dual_target: float | None, max_steps: int = 3):
+    """KKT solve with iterative refinement against the unregularized system.
+
+    Late in the iterations ``d`` spans ~25 orders of magnitude and the factored Schur complement
+    loses digits; refinement restores ``A dx = ry`` to ``primal_target`` and, when
+    ``dual_target`` is given, ``(P + G^T D G) dx + A^T dy = rx`` to it (a step costs a solve).
+
+    Returns:
+        ``(dx, dy, G dx)``.
+    """
+    dx, dy = qp.kkt(rx, ry)
+    g_dx = qp.G @ dx
+    for _ in range(max_steps):
+        r2 = ry - qp.A @ dx
+        refine = np.abs(r2).max(initial=0.0) > primal_target
+        if dual_target is not None or refine:
+            r1 = rx - (qp.P @ dx + qp.GT @ (d * g_dx) + qp.AT @ dy)
+            r1[qp.fixed] = 0.0
+            refine = refine or np.abs(r1).max() > dual_target
+        if not refine:
+            break
+        ex, ey = qp.kkt(r1, r2)
+        dx += ex
+        dy += ey
+        g_dx = qp.G @ dx
+    return dx, dy, g_dx
+
+
+def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: float = 1e-7,
+                   max_iterations: int = 60, verbose: bool = False):
+    """Mehrotra predictor-corrector on a :class:`KnotBandedQp`.
+
+    Stops when the equality and inequality residuals are below ``tolerance`` (absolute, rows of
+    G scaled to unit max-norm), the dual residual below ``tolerance * max(1, |c|_inf)`` and
+    the complementarity ``s^T z`` below ``gap_tolerance * max(1, |objective|)``.
+
+    Returns:
+        ``(x in the problem's order or None, status, iterations)`` with status ``"solved"``,
+        ``"max_iterations"`` or ``"failed"`` (non-finite iterate).
+    """
+    from .knot_ipm_kernels import step_length
+
+    G, GT, h, A, AT, b, P, c = qp.G, qp.GT, qp.h, qp.A, qp.AT, qp.bvec, qp.P, qp.c
+    m = qp.m
+    rho, delta, delta_in, floor = 1e-9, 1e-12, 1e-12, 1e-15
+    x = np.zeros(qp.n)
+    x[qp.fixed_col] = qp.fixed_val
+    y = np.zeros(A.shape[0])
+    # initial point: argmin ½ x'Px + c'x + ½ |G x - h|² s.t. A x = b, slacks shifted positive
+    qp.factor(np.ones(m), rho, delta, floor)
+    dx, dy = qp.kkt(-(P @ x + c + GT @ (G @ x - h)), -(A @ x - b))
+    x += dx
+    y += dy
+    g_x = G @ x
+    s = h - g_x
+    z = -s
+    s = s + max(-1.5 * s.min(), 0.0) + 1e-6
+    z = z + max(-1.5 * z.min(), 0.0) + 1e-6
+    sz = s @ z
+    s, z = s + 0.5 * sz / z.sum(), z + 0.5 * sz / s.sum()
+    dual_scale = max(1.0, float(np.abs(c).max(initial=0.0)))
+    free = ~qp.fixed
+    for iteration in range(max_iterations + 1):
+        p_x = P @ x
+        rd = p_x + c + AT @ y + GT @ z
+        rp = A @ x - b
+        rg = g_x + s - h
+        sz = float(s @ z)
+        objective = float(0.5 * x @ p_x + c @ x)
+        primal = max(float(np.abs(rp).max(initial=0.0)), float(np.abs(rg * qp.row_norm).max()))
+        dual = float(np.abs(rd[free]).max())
+        if verbose:
+            print(f"{iteration:3d}  obj {objective: .9e}  primal {primal:.1e}  dual {dual:.1e}  "
+                  f"s'z {sz:.1e}")
+        if not np.isfinite(objective + primal + dual + sz):
+            return None, "failed", iteration
+        if (primal <= tolerance and dual <= tolerance * dual_scale
+                and sz <= gap_tolerance * max(1.0, abs(objective))):
+            return qp.original(x), "solved", iteration
+        if iteration == max_iterations:
+            break
+        mu = sz / m
+        # proximal regularization of the inequalities (as PIQP): D = Z (S + δ_in Z)^-1
+        # stays below 1 / δ_in, and the step's residual δ_in dz vanishes with the step
+        scaled = s + delta_in * z
+        d = z / scaled
+        regularization = rho
+        for _ in range(4):  # dynamic regularization: refactor while rounding spoils the factors
+            if qp.factor(d, regularization, delta, floor) <= 10.0:
+                break
+            regularization *= 100.0
+        primal_target = 0.1 * max(tolerance, primal)
+        late = dual < 1e3 * tolerance * dual_scale
+        dual_target = 0.1 * max(tolerance * dual_scale, dual) if late else None
+        # predictor (affine scaling): rc = s z
+        correction = (z * rg - s * z) / scaled
+        dx, dy, g_dx = _refined_kkt(qp, d, -rd - GT @ correction, -rp, primal_target,
+                                    dual_target)
+        dz = d * g_dx + correction
+        ds = -rg - g_dx + delta_in * dz
+        step = step_length(s, ds, z, dz)
+        mu_affine = float((s + step * ds) @ (z + step * dz)) / m
+        sigma = (mu_affine / mu) ** 3
+        # corrector: rc = s z + ds dz - σ μ
+        correction += (sigma * mu - ds * dz) / scaled
+        dx, dy, g_dx = _refined_kkt(qp, d, -rd - GT @ correction, -rp, primal_target,
+                                    dual_target)
+        dz = d * g_dx + correction
+        ds = -rg - g_dx + delta_in * dz
+        step = min(1.0, 0.99 * step_length(s, ds, z, dz))
+        x += step * dx
+        y += step * dy
+        z += step * dz
+        s += step * ds
+        g_x += step * g_dx
+    return qp.original(x), "max_iterations", max_iterations
+
+
+class KnotIpmBackend(QpBackend):
+    """``knot-ipm``: the structure-exploiting interior point of this module, PIQP as fallback.
+
+    Args:
+        tolerance: Primal and (scaled) dual residual tolerance.
+        max_iterations: Interior-point iterations before handing the QP to PIQP.
+        verbose: Print one line an iteration.
+        gap_tolerance: Complementarity ``s^T z`` relative to ``max(1, |objective|)``.
+    """
+
+    name = "knot-ipm"
+
+    def __init__(self, tolerance: float = 1e-8, max_iterations: int = 60, verbose: bool = False,
+                 gap_tolerance: float = 1e-7):
+        """Configure (see the class docstring)."""
+        super().__init__(tolerance, max_iterations, verbose)
+        self.gap_tolerance = gap_tolerance
+
+    def solve(self, problem: QpProblem, initial_guess: np.ndarray | None = None) -> QpSolution:
+        """Solve; a non-knot-banded or unsolved QP goes to PIQP (``raw_status`` says why)."""
+        from .qp_solvers import PiqpBackend
+
+        start = time.perf_counter()
+        try:
+            structure = KnotBandedQp(problem)
+        except KnotStructureError as error:
+            reason = f"not knot-banded ({error})"
+            iterations = 0
+        else:
+            x, status, iterations = interior_point(
+                structure, self.tolerance, self.gap_tolerance, self.max_iterations, self.verbose
+            )
+            if status == "solved":
+                return QpSolution(x, "solved", "knot-ipm: solved", iterations,
+                                  time.perf_counter() - start, self.name)
+            reason = f"knot-ipm: {status} after {iterations} iterations"
+        fallback = PiqpBackend(self.tolerance, 500, self.verbose).solve(problem, initial_guess)
+        return QpSolution(
+            fallback.x, fallback.status, f"{reason}; piqp: {fallback.raw_status}",
+            iterations + fallback.iterations, time.perf_counter() - start, self.name,
+        )
