@@ -156,7 +156,7 @@ def test_reduced_and_literal_reach_the_same_optimum(walk, plan):
     np.testing.assert_allclose(literal.r, plan.r, atol=1e-6)
 
 
-@pytest.mark.parametrize("solver", ["clarabel"])
+@pytest.mark.parametrize("solver", ["clarabel", "knot-ipm"])
 def test_backends_agree(walk, plan, solver):
     planner, boundary = walk
     other = planner.plan(boundary, solver=solver)

@@ -33,7 +33,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from .exceptions import SolverError
-from .qp_solvers import QpBackend, QpProblem, QpSolution, _finite_bounds
+from .qp_solvers import QpBackend, QpProblem, QpSolution
 
 
 class KnotStructureError(SolverError):
@@ -41,7 +41,12 @@ class KnotStructureError(SolverError):
 
 
 class KnotBandedQp:
-    """The structure of a knot-banded QP, analysed once (vectorized numpy).
+    """The structure of a knot-banded QP, analysed once (numpy and two numba passes over G).
+
+    Variables are permuted knot by knot and, inside a knot, component by component with each
+    component's link variables last; inequality rows are sorted by (component, knot) and scaled
+    to unit max-norm. All arrays of the interior point (``H``, ``M``, ``Sd``, ``C``) are allocated
+    here once.
 
     Args:
         problem: The QP (``problem.knot_block`` variables a knot).
@@ -92,36 +97,37 @@ class KnotBandedQp:
         slot[order] = np.arange(len(multi)) - np.repeat(np.cumsum(counts) - counts, counts)
         pad = np.ones((N - 1, nE), dtype=np.bool_)
         pad[link, slot] = False
-        # ---- inequalities: G and finite bounds, rows scaled to unit max-norm
-        bounds, bound_rhs = _finite_bounds(problem)
-        G = sp.vstack([problem.G, bounds]).tocoo()
-        h = np.concatenate([problem.h, bound_rhs])
-        m = G.shape[0]
-        keep = G.data != 0
-        g_row, g_col, g_val = G.row[keep], G.col[keep], G.data[keep]
-        row_knot = np.full(m, -1)
-        row_knot[g_row] = g_col // b
-        if np.any(row_knot[g_row] != g_col // b):
+        # ---- inequalities: rows of G and one row a finite bound, each touching one knot
+        from . import knot_ipm_kernels as kernels
+
+        if b > 63:
+            raise KnotStructureError(f"knot blocks of {b} variables (at most 63 supported).")
+        G = problem.G.tocsc()
+        lower = np.flatnonzero(np.isfinite(problem.x_lb))
+        upper = np.flatnonzero(np.isfinite(problem.x_ub))
+        bound_cols = np.concatenate([lower, upper]).astype(np.int64)
+        bound_vals = np.concatenate([-np.ones(len(lower)), np.ones(len(upper))])
+        h = np.concatenate([problem.h, -problem.x_lb[lower], problem.x_ub[upper]])
+        row_knot, row_norm, row_mask, ok = kernels.row_structure(
+            G.indptr.astype(np.int64), G.indices.astype(np.int64), G.data, G.shape[0],
+            bound_cols, b,
+        )
+        if not ok:
             raise KnotStructureError("an inequality row touches two knots.")
         if np.any(row_knot < 0):
             raise KnotStructureError("the QP has an empty inequality row.")
-        scale = np.zeros(m)
-        np.maximum.at(scale, g_row, np.abs(g_val))
-        self.row_norm = scale  # max |coefficient| of every row: residuals in the QP's units
-        scale = 1.0 / scale
-        g_val = g_val * scale[g_row]
-        h = h * scale
+        m = len(row_knot)
         P = problem.P.tocoo()
         if np.any(P.row // b != P.col // b):
             raise KnotStructureError("the cost couples two knots.")
-        # ---- components of a knot block (sparsity pattern of P + G^T G, all knots together)
-        local = g_col % b
-        pattern = sp.csr_matrix(
-            (np.ones(len(g_row)), (g_row, local)), (m, b)
-        )
-        pattern = (pattern.T @ pattern + sp.csr_matrix(
-            (np.ones(P.nnz), (P.row % b, P.col % b)), (b, b)) + sp.eye(b)).tocsr()
-        n_components, labels = connected_components(pattern, directed=False)
+        # ---- components of a knot block: variables linked by a row of G or an entry of P
+        edges = [(i, j) for i, j in zip(P.row % b, P.col % b, strict=True)]
+        for mask in np.unique(row_mask):
+            members = [i for i in range(b) if (int(mask) >> i) & 1]
+            edges += [(members[0], j) for j in members[1:]]
+        edges = np.array(edges, dtype=int).reshape(-1, 2)
+        graph = sp.csr_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), (b, b))
+        n_components, labels = connected_components(graph, directed=False)
         is_link = np.zeros(b, dtype=bool)
         is_link[Am.col % b] = True
         perm, comp_s, comp_m, comp_e, comp_l, link_vars = [], [], [], [], [], []
@@ -149,10 +155,7 @@ class KnotBandedQp:
         # new column of every old column: knot-major, permuted inside the block
         self.new_col = (np.arange(n) // b) * b + position[np.arange(n) % b]
         col = self.new_col
-        # ---- sparse matrices in the permuted order (for residuals)
-        self.G = sp.csr_matrix((g_val, (g_row, col[g_col])), (m, n))
-        self.GT = self.G.T.tocsr()
-        self.h = h
+        # ---- equality and cost matrices in the permuted order (for residuals)
         flat_row = link * nE + slot
         self.A = sp.csr_matrix(
             (Am.data, (flat_row[Am.row], col[Am.col])), ((N - 1) * nE, n)
@@ -165,7 +168,6 @@ class KnotBandedQp:
         self.c[col] = problem.c
         # ---- E blocks of the Schur complement, sparse: (link, slot, term)
         minus = knot_of_entry == link[Am.row]
-        terms = np.zeros((N - 1, nE), dtype=int)
         e_row, e_slot = link[Am.row], slot[Am.row]
         n_terms = 1
         idx = {}
@@ -179,7 +181,6 @@ class KnotBandedQp:
             idx[side] = (mask, term)
             if len(term):
                 n_terms = max(n_terms, int(term.max()) + 1)
-        del terms
         self.fixed = np.zeros(n, dtype=bool)
         self.fixed[col[fixed_var]] = True
         self.fixed_col = col[fixed_var]
@@ -199,29 +200,26 @@ class KnotBandedQp:
         self.pad = pad
         self.fixed_knot = as_int(self.fixed_col // b)
         self.fixed_idx = as_int(self.fixed_col % b)
-        # ---- rows per component, grouped by knot, coefficients column-major
-        component_of = np.empty(b, dtype=int)
+        # ---- rows per component, grouped by knot, coefficients column-major, unit max-norm
+        component_of = np.empty(b, dtype=np.int64)
         for comp in range(n_components):
             component_of[self.comp_s[comp] : self.comp_e[comp]] = comp
-        local_new = position[local]
-        row_comp = np.empty(m, dtype=int)
-        row_comp[g_row] = component_of[local_new]
-        order = np.lexsort((row_knot, row_comp))
         sizes = self.comp_e - self.comp_s
-        offset_in_order = np.empty(m, dtype=int)
-        offset_in_order[order] = np.arange(m)
-        VT = np.zeros((int(sizes.max()), m))
-        VT[local_new - self.comp_s[row_comp[g_row]], offset_in_order[g_row]] = g_val
-        group = row_comp * N + row_knot
-        boundaries = np.searchsorted(group[order], np.arange(n_components * N + 1))
-        self.ptr = as_int(
-            [boundaries[comp * N : (comp + 1) * N + 1] for comp in range(n_components)]
+        self.ptr, order, self.VT = kernels.row_layout(
+            G.indptr.astype(np.int64), G.indices.astype(np.int64), G.data, G.shape[0],
+            bound_cols, bound_vals, b, row_knot, row_norm, as_int(position), component_of,
+            self.comp_s, n_components, int(sizes.max()),
         )
-        self.rows = as_int(order)
-        self.VT = VT
-        counts_per_group = np.diff(boundaries)
-        self.W = np.zeros((int(sizes.max()) + 1, max(int(counts_per_group.max()), 1)))
+        self.row_norm = row_norm[order]  # max |coefficient| of every row: residuals in QP units
+        self.h = h[order] / self.row_norm
         self.comp_n = as_int(sizes)
+        indptr, indices, data = kernels.csr_from_layout(
+            self.VT, self.ptr, self.comp_s, self.comp_n, b
+        )
+        # scipy's matrix-vector products are ~2x faster than a numba loop here
+        self.G = sp.csr_matrix((data, indices.astype(np.int32), indptr.astype(np.int32)), (m, n))
+        self.GT = self.G.T
+        self.W = np.zeros((int(sizes.max()) + 1, max(int(np.diff(self.ptr, axis=1).max()), 1)))
         # cost entries in blocks
         self.p_knot = as_int(col[P.row] // b)
         self.p_i = as_int(col[P.row] % b)
@@ -234,6 +232,14 @@ class KnotBandedQp:
         self.Sd = np.zeros((N - 1, nE, nE))
         self.C = np.zeros((N - 1, nE, nE))
         self.nE, self.nL, self.m = nE, nL, m
+
+    def g_times(self, x: np.ndarray) -> np.ndarray:
+        """``G x`` (rows in layout order, unit max-norm; ``x`` in the permuted order)."""
+        return self.G @ x
+
+    def gt_times(self, w: np.ndarray) -> np.ndarray:
+        """``G^T w`` in the permuted variable order."""
+        return self.GT @ w
 
     def original(self, x: np.ndarray) -> np.ndarray:
         """A vector in the problem's own variable order."""
@@ -249,7 +255,7 @@ class KnotBandedQp:
 
         kernels.condense(
             self.H, self.p_knot, self.p_i, self.p_j, self.p_val, rho, d, self.comp_s,
-            self.comp_n, self.ptr, self.rows, self.VT, self.W, self.fixed_knot, self.fixed_idx,
+            self.comp_n, self.ptr, self.VT, self.W, self.fixed_knot, self.fixed_idx,
         )
         return kernels.factor(
             self.H, self.comp_s, self.comp_m, self.comp_e, self.comp_l, self.M, self.Em_idx,
@@ -264,7 +270,7 @@ class KnotBandedQp:
         dx = np.empty((self.N, self.b))
         dy = np.empty((self.N - 1, self.nE))
         kernels.kkt_solve(
-            self.H, self.comp_s, self.comp_e, self.link_pos, self.Em_idx, self.Em_val,
+            self.H, self.comp_s, self.comp_m, self.comp_e, self.link_pos, self.Em_idx, self.Em_val,
             self.Ep_idx, self.Ep_val, self.Sd, self.C, rx.reshape(self.N, self.b),
             ry.reshape(self.N - 1, self.nE), dx, dy,
         )
@@ -283,12 +289,12 @@ def _refined_kkt(qp: KnotBandedQp, d: np.ndarray, rx: np.ndarray, ry: np.ndarray
         ``(dx, dy, G dx)``.
     """
     dx, dy = qp.kkt(rx, ry)
-    g_dx = qp.G @ dx
+    g_dx = qp.g_times(dx)
     for _ in range(max_steps):
         r2 = ry - qp.A @ dx
         refine = np.abs(r2).max(initial=0.0) > primal_target
         if dual_target is not None or refine:
-            r1 = rx - (qp.P @ dx + qp.GT @ (d * g_dx) + qp.AT @ dy)
+            r1 = rx - (qp.P @ dx + qp.gt_times(d * g_dx) + qp.AT @ dy)
             r1[qp.fixed] = 0.0
             refine = refine or np.abs(r1).max() > dual_target
         if not refine:
@@ -296,7 +302,7 @@ def _refined_kkt(qp: KnotBandedQp, d: np.ndarray, rx: np.ndarray, ry: np.ndarray
         ex, ey = qp.kkt(r1, r2)
         dx += ex
         dy += ey
-        g_dx = qp.G @ dx
+        g_dx = qp.g_times(dx)
     return dx, dy, g_dx
 
 
@@ -314,7 +320,8 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
     """
     from .knot_ipm_kernels import step_length
 
-    G, GT, h, A, AT, b, P, c = qp.G, qp.GT, qp.h, qp.A, qp.AT, qp.bvec, qp.P, qp.c
+    h, A, AT, b, P, c = qp.h, qp.A, qp.AT, qp.bvec, qp.P, qp.c
+    G, GT = qp.g_times, qp.gt_times
     m = qp.m
     rho, delta, delta_in, floor = 1e-9, 1e-12, 1e-12, 1e-15
     x = np.zeros(qp.n)
@@ -322,10 +329,10 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
     y = np.zeros(A.shape[0])
     # initial point: argmin ½ x'Px + c'x + ½ |G x - h|² s.t. A x = b, slacks shifted positive
     qp.factor(np.ones(m), rho, delta, floor)
-    dx, dy = qp.kkt(-(P @ x + c + GT @ (G @ x - h)), -(A @ x - b))
+    dx, dy = qp.kkt(-(P @ x + c + GT(G(x) - h)), -(A @ x - b))
     x += dx
     y += dy
-    g_x = G @ x
+    g_x = G(x)
     s = h - g_x
     z = -s
     s = s + max(-1.5 * s.min(), 0.0) + 1e-6
@@ -336,7 +343,7 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
     free = ~qp.fixed
     for iteration in range(max_iterations + 1):
         p_x = P @ x
-        rd = p_x + c + AT @ y + GT @ z
+        rd = p_x + c + AT @ y + GT(z)
         rp = A @ x - b
         rg = g_x + s - h
         sz = float(s @ z)
@@ -363,12 +370,12 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
             if qp.factor(d, regularization, delta, floor) <= 10.0:
                 break
             regularization *= 100.0
-        primal_target = 0.1 * max(tolerance, primal)
+        primal_target = 0.5 * max(tolerance, primal)
         late = dual < 1e3 * tolerance * dual_scale
-        dual_target = 0.1 * max(tolerance * dual_scale, dual) if late else None
+        dual_target = 0.5 * max(tolerance * dual_scale, dual) if late else None
         # predictor (affine scaling): rc = s z
         correction = (z * rg - s * z) / scaled
-        dx, dy, g_dx = _refined_kkt(qp, d, -rd - GT @ correction, -rp, primal_target,
+        dx, dy, g_dx = _refined_kkt(qp, d, -rd - GT(correction), -rp, primal_target,
                                     dual_target)
         dz = d * g_dx + correction
         ds = -rg - g_dx + delta_in * dz
@@ -377,7 +384,7 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
         sigma = (mu_affine / mu) ** 3
         # corrector: rc = s z + ds dz - σ μ
         correction += (sigma * mu - ds * dz) / scaled
-        dx, dy, g_dx = _refined_kkt(qp, d, -rd - GT @ correction, -rp, primal_target,
+        dx, dy, g_dx = _refined_kkt(qp, d, -rd - GT(correction), -rp, primal_target,
                                     dual_target)
         dz = d * g_dx + correction
         ds = -rg - g_dx + delta_in * dz
