@@ -188,16 +188,24 @@ class KnotBandedQp:
         arrays = {}
         for side in ("m", "p"):
             mask, term = idx[side]
-            e_idx = np.zeros((N - 1, nE, n_terms), dtype=np.int64)
-            e_val = np.zeros((N - 1, nE, n_terms))
+            rows_of, slots_of = e_row[mask], e_slot[mask]
             value = Am.data[mask].copy()
             value[np.isin(Am.col[mask], fixed_var)] = 0.0  # pinned: their step is zero
-            e_idx[e_row[mask], e_slot[mask], term] = link_index[Am.col[mask] % b]
-            e_val[e_row[mask], e_slot[mask], term] = value
+            local = link_index[Am.col[mask] % b]
+            # the same (slot, term) -> link variable pattern on every link: values vary only
+            e_idx = np.zeros((nE, n_terms), dtype=np.int64)
+            seen = np.full((nE, n_terms), -1)
+            seen[slots_of, term] = local
+            if np.any(seen[slots_of, term] != local):
+                raise KnotStructureError("the equality rows differ in pattern between links.")
+            e_idx[seen >= 0] = seen[seen >= 0]
+            e_val = np.zeros((nE, n_terms, N - 1))
+            e_val[slots_of, term, rows_of] = value
             arrays[side] = (e_idx, e_val)
-        self.Em_idx, self.Em_val = arrays["m"]
-        self.Ep_idx, self.Ep_val = arrays["p"]
-        self.pad = pad
+        self.em_idx, self.em_val = arrays["m"]
+        self.ep_idx, self.ep_val = arrays["p"]
+        self.pad = pad  # (links, nE): rows of A that are padding
+        self.pad_t = np.ascontiguousarray(pad.T)
         self.fixed_knot = as_int(self.fixed_col // b)
         self.fixed_idx = as_int(self.fixed_col % b)
         # ---- rows per component, grouped by knot, coefficients column-major, unit max-norm
@@ -227,8 +235,8 @@ class KnotBandedQp:
         lower_tri = self.p_i >= self.p_j
         self.p_knot, self.p_i, self.p_j = (v[lower_tri] for v in (self.p_knot, self.p_i, self.p_j))
         self.p_val = P.data[lower_tri]
-        self.H = np.zeros((N, b, b))
-        self.M = np.zeros((N, nL, nL))
+        self.H = np.zeros((b, b, N))  # knot index last: kernels vectorize over knots
+        self.M = np.zeros((nL, nL, N))
         self.Sd = np.zeros((N - 1, nE, nE))
         self.C = np.zeros((N - 1, nE, nE))
         self.nE, self.nL, self.m = nE, nL, m
@@ -258,23 +266,22 @@ class KnotBandedQp:
             self.comp_n, self.ptr, self.VT, self.W, self.fixed_knot, self.fixed_idx,
         )
         return kernels.factor(
-            self.H, self.comp_s, self.comp_m, self.comp_e, self.comp_l, self.M, self.Em_idx,
-            self.Em_val, self.Ep_idx, self.Ep_val, rho, delta, self.pad, self.Sd, self.C, floor,
+            self.H, self.comp_s, self.comp_m, self.comp_e, self.comp_l, self.M, self.em_idx,
+            self.em_val, self.ep_idx, self.ep_val, rho, delta, self.pad_t, self.Sd, self.C, floor,
         )
 
     def kkt(self, rx: np.ndarray, ry: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Solve the factored KKT system for right-hand sides ``rx`` (n,) and ``ry``."""
         from . import knot_ipm_kernels as kernels
 
-        rx = np.where(self.fixed, 0.0, rx)
-        dx = np.empty((self.N, self.b))
+        rx = np.ascontiguousarray(np.where(self.fixed, 0.0, rx).reshape(self.N, self.b).T)
+        dx = np.empty((self.b, self.N))
         dy = np.empty((self.N - 1, self.nE))
         kernels.kkt_solve(
-            self.H, self.comp_s, self.comp_m, self.comp_e, self.link_pos, self.Em_idx, self.Em_val,
-            self.Ep_idx, self.Ep_val, self.Sd, self.C, rx.reshape(self.N, self.b),
-            ry.reshape(self.N - 1, self.nE), dx, dy,
+            self.H, self.comp_s, self.comp_m, self.comp_e, self.link_pos, self.em_idx, self.em_val,
+            self.ep_idx, self.ep_val, self.Sd, self.C, rx, ry.reshape(self.N - 1, self.nE), dx, dy,
         )
-        return dx.reshape(-1), dy.reshape(-1)
+        return dx.T.reshape(-1), dy.reshape(-1)
 
 
 def _refined_kkt(qp: KnotBandedQp, d: np.ndarray, rx: np.ndarray, ry: np.ndarray,
@@ -318,7 +325,7 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
         ``(x in the problem's order or None, status, iterations)`` with status ``"solved"``,
         ``"max_iterations"`` or ``"failed"`` (non-finite iterate).
     """
-    from .knot_ipm_kernels import step_length
+    from . import knot_ipm_kernels as kernels
 
     h, A, AT, b, P, c = qp.h, qp.A, qp.AT, qp.bvec, qp.P, qp.c
     G, GT = qp.g_times, qp.gt_times
@@ -339,17 +346,22 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
     z = z + max(-1.5 * z.min(), 0.0) + 1e-6
     sz = s @ z
     s, z = s + 0.5 * sz / z.sum(), z + 0.5 * sz / s.sum()
-    dual_scale = max(1.0, float(np.abs(c).max(initial=0.0)))
     free = ~qp.fixed
+    rg, scaled, d, correction, extra, ds, dz = (np.empty(m) for _ in range(7))
     for iteration in range(max_iterations + 1):
         p_x = P @ x
-        rd = p_x + c + AT @ y + GT(z)
+        a_y, g_z = AT @ y, GT(z)
+        rd = p_x + c + a_y + g_z
         rp = A @ x - b
-        rg = g_x + s - h
-        sz = float(s @ z)
+        sz, worst = kernels.inequality_terms(s, z, g_x, h, qp.row_norm, delta_in, rg, scaled, d,
+                                             correction)
         objective = float(0.5 * x @ p_x + c @ x)
-        primal = max(float(np.abs(rp).max(initial=0.0)), float(np.abs(rg * qp.row_norm).max()))
+        primal = max(float(np.abs(rp).max(initial=0.0)), worst)
         dual = float(np.abs(rd[free]).max())
+        # as PIQP: absolute tolerance plus 1e-10 relative to the largest term of the residual
+        dual_scale = 1.0 + 1e-10 / tolerance * max(
+            float(np.abs(t[free]).max(initial=0.0)) for t in (p_x, a_y, g_z, c)
+        )
         if verbose:
             print(f"{iteration:3d}  obj {objective: .9e}  primal {primal:.1e}  dual {dual:.1e}  "
                   f"s'z {sz:.1e}")
@@ -361,39 +373,27 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
         if iteration == max_iterations:
             break
         mu = sz / m
-        # proximal regularization of the inequalities (as PIQP): D = Z (S + δ_in Z)^-1
-        # stays below 1 / δ_in, and the step's residual δ_in dz vanishes with the step
-        scaled = s + delta_in * z
-        d = z / scaled
+        # d = Z (S + δ_in Z)^-1: proximal regularization of the inequalities (as PIQP) keeps d
+        # below 1 / δ_in; the step's residual δ_in dz vanishes with the step
         regularization = rho
         for _ in range(4):  # dynamic regularization: refactor while rounding spoils the factors
             if qp.factor(d, regularization, delta, floor) <= 10.0:
                 break
             regularization *= 100.0
         primal_target = 0.5 * max(tolerance, primal)
-        late = dual < 1e3 * tolerance * dual_scale
+        late = dual < 10.0 * tolerance * dual_scale
         dual_target = 0.5 * max(tolerance * dual_scale, dual) if late else None
-        # predictor (affine scaling): rc = s z
-        correction = (z * rg - s * z) / scaled
-        dx, dy, g_dx = _refined_kkt(qp, d, -rd - GT(correction), -rp, primal_target,
-                                    dual_target)
-        dz = d * g_dx + correction
-        ds = -rg - g_dx + delta_in * dz
-        step = step_length(s, ds, z, dz)
-        mu_affine = float((s + step * ds) @ (z + step * dz)) / m
-        sigma = (mu_affine / mu) ** 3
-        # corrector: rc = s z + ds dz - σ μ
-        correction += (sigma * mu - ds * dz) / scaled
-        dx, dy, g_dx = _refined_kkt(qp, d, -rd - GT(correction), -rp, primal_target,
-                                    dual_target)
-        dz = d * g_dx + correction
-        ds = -rg - g_dx + delta_in * dz
-        step = min(1.0, 0.99 * step_length(s, ds, z, dz))
+        # predictor (affine scaling, rc = s z), then Mehrotra's corrector (rc = s z + ds dz - σμ)
+        rx = -rd - GT(correction)
+        dx, dy, g_dx = _refined_kkt(qp, d, rx, -rp, primal_target, None)
+        step, gap = kernels.affine_step(s, z, rg, d, g_dx, correction, delta_in, ds, dz)
+        sigma = (gap / m / mu) ** 3
+        kernels.centering(ds, dz, scaled, sigma * mu, correction, extra)
+        rx -= GT(extra)
+        dx, dy, g_dx = _refined_kkt(qp, d, rx, -rp, primal_target, dual_target)
+        step = kernels.take_step(s, z, g_x, rg, d, g_dx, correction, delta_in, 0.99, ds, dz)
         x += step * dx
         y += step * dy
-        z += step * dz
-        s += step * ds
-        g_x += step * g_dx
     return qp.original(x), "max_iterations", max_iterations
 
 

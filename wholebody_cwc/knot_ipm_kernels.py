@@ -40,20 +40,22 @@ def _cholesky(H, s, e, floor, absolute):
 
 @nb.njit(**_JIT)
 def condense(H, p_knot, p_i, p_j, p_val, rho, d, comp_s, comp_n, ptr, VT, W, fixed_knot, fixed_idx):
-    """``H[k] = P_k + ρ I + Σ_r d_r g_r g_r^T`` over the rows r of knot k, per component.
+    """``H[:, :, k] = P_k + ρ I + Σ_r d_r g_r g_r^T`` over the rows r of knot k, per component.
 
-    ``VT`` (nc_max, rows) holds each row's coefficients on its component, rows grouped by
-    component then knot (``ptr[c, k]`` .. ``ptr[c, k + 1]``), ``d`` in the same order.
-    Fixed variables get an identity row and column.
+    ``H`` is (b, b, N), knot index last (the factorization vectorizes over knots). ``VT``
+    (nc_max, rows) holds each row's coefficients on its component, rows grouped by component
+    then knot (``ptr[c, k]`` .. ``ptr[c, k + 1]``), ``d`` in the same order. Fixed variables get
+    an identity row and column.
     """
-    N, b = H.shape[0], H.shape[1]
-    for k in range(N):
-        for i in range(b):
-            for j in range(b):
-                H[k, i, j] = 0.0
-            H[k, i, i] = rho
+    b, N = H.shape[0], H.shape[2]
+    for i in range(b):
+        for j in range(b):
+            for k in range(N):
+                H[i, j, k] = 0.0
+        for k in range(N):
+            H[i, i, k] = rho
     for t in range(p_knot.shape[0]):
-        H[p_knot[t], p_i[t], p_j[t]] += p_val[t]
+        H[p_i[t], p_j[t], p_knot[t]] += p_val[t]
     for c in range(comp_s.shape[0]):
         a, nc = comp_s[c], comp_n[c]
         for k in range(N):
@@ -69,98 +71,131 @@ def condense(H, p_knot, p_i, p_j, p_val, rho, d, comp_s, comp_n, ptr, VT, W, fix
                     v = 0.0
                     for r in range(R):
                         v += W[i, r] * W[j, r]
-                    H[k, a + i, a + j] += v
+                    H[a + i, a + j, k] += v
     for f in range(fixed_knot.shape[0]):
         k, i = fixed_knot[f], fixed_idx[f]
         for j in range(b):
-            H[k, i, j] = 0.0
-            H[k, j, i] = 0.0
-        H[k, i, i] = 1.0
+            H[i, j, k] = 0.0
+            H[j, i, k] = 0.0
+        H[i, i, k] = 1.0
 
 
 @nb.njit(**_JIT)
 def factor_knots(H, comp_s, comp_m, comp_e, comp_l, M, rho, floor):
-    """Cholesky of every component of every knot; ``M[k] = (H_k^-1)_LL`` on the link variables.
+    """Cholesky of every knot's components (in place, vectorized over knots); ``M = (H^-1)_LL``.
 
-    Returns ``ρ max_k max_i M[k, i, i]``: at most 1 in exact arithmetic (``H >= ρ I``).
+    ``M[:, :, k]`` is the inverse of knot k's Hessian restricted to its link variables.
+    A pivot below ``max(floor * its diagonal entry, ρ)`` (rounding: the blocks are regularized by
+    ρ, so no exact pivot is smaller) is raised to it. Returns ``ρ max M_ii``: at most 1 in exact
+    arithmetic (``H >= ρ I``), larger when rounding spoiled the factors.
     """
-    N = H.shape[0]
-    nL = M.shape[1]
-    X = np.zeros((nL, nL))
+    N = H.shape[2]
+    nL = M.shape[0]
+    for i in range(nL):
+        for j in range(nL):
+            for k in range(N):
+                M[i, j, k] = 0.0
+    inverse = np.empty(N)
+    acc = np.empty(N)
     largest = 0.0
-    for k in range(N):
-        Hk = H[k]
-        Mk = M[k]
-        for i in range(nL):
-            for j in range(nL):
-                Mk[i, j] = 0.0
-        for c in range(comp_s.shape[0]):
-            s, m, e, lo = comp_s[c], comp_m[c], comp_e[c], comp_l[c]
-            _cholesky(Hk, s, e, floor, rho)
-            nl = e - m
-            # X = L_LL^-1 (lower, row by row), then (H^-1)_LL = X^T X
-            for i in range(nl):
-                pivot = 1.0 / Hk[m + i, m + i]
-                for j in range(i):
-                    v = 0.0
-                    for t in range(j, i):
-                        v -= Hk[m + i, m + t] * X[t, j]
-                    X[i, j] = v * pivot
-                X[i, i] = pivot
-            for i in range(nl):
-                for j in range(i + 1):
-                    v = 0.0
-                    for t in range(i, nl):
-                        v += X[t, i] * X[t, j]
-                    Mk[lo + i, lo + j] = v
-                    Mk[lo + j, lo + i] = v
-                largest = max(largest, Mk[lo + i, lo + i])
+    for c in range(comp_s.shape[0]):
+        s, m, e, lo = comp_s[c], comp_m[c], comp_e[c], comp_l[c]
+        for j in range(s, e):
+            for k in range(N):
+                acc[k] = H[j, j, k]
+            for t in range(s, j):
+                for k in range(N):
+                    acc[k] -= H[j, t, k] * H[j, t, k]
+            for k in range(N):
+                lowest = max(floor * abs(H[j, j, k]), rho)
+                v = acc[k]
+                if not v > lowest:  # also catches NaN
+                    v = lowest
+                root = np.sqrt(v)
+                H[j, j, k] = root
+                inverse[k] = 1.0 / root
+            for i in range(j + 1, e):
+                for t in range(s, j):
+                    for k in range(N):
+                        H[i, j, k] -= H[i, t, k] * H[j, t, k]
+                for k in range(N):
+                    H[i, j, k] *= inverse[k]
+        nl = e - m
+        X = np.zeros((nl, nl, N))  # X = L_LL^-1 (lower), (H^-1)_LL = X^T X
+        for i in range(nl):
+            for k in range(N):
+                inverse[k] = 1.0 / H[m + i, m + i, k]
+            for j in range(i):
+                for k in range(N):
+                    acc[k] = 0.0
+                for t in range(j, i):
+                    for k in range(N):
+                        acc[k] -= H[m + i, m + t, k] * X[t, j, k]
+                for k in range(N):
+                    X[i, j, k] = acc[k] * inverse[k]
+            for k in range(N):
+                X[i, i, k] = inverse[k]
+        for i in range(nl):
+            for j in range(i + 1):
+                for k in range(N):
+                    acc[k] = 0.0
+                for t in range(i, nl):
+                    for k in range(N):
+                        acc[k] += X[t, i, k] * X[t, j, k]
+                for k in range(N):
+                    M[lo + i, lo + j, k] = acc[k]
+                    M[lo + j, lo + i, k] = acc[k]
+            for k in range(N):
+                largest = max(largest, M[lo + i, lo + i, k])
     return rho * largest
 
 
 @nb.njit(**_JIT)
-def schur_blocks(M, Em_idx, Em_val, Ep_idx, Ep_val, delta, pad, Sd, C):
-    """Blocks of ``T = A H^-1 A^T + δ I``: diagonal ``Sd[l]`` (lower), ``C[l] = T[l, l-1]``.
+def schur_blocks(M, em_idx, em_val, ep_idx, ep_val, delta, pad, Sd, C):
+    """Blocks of ``T = A H^-1 A^T + δ I``: ``Sd[l]`` = T[l, l] (lower), ``C[l]`` = T[l, l-1].
 
-    ``T[l, l] = E-_l M_l E-_l^T + E+_l M_{l+1} E+_l^T`` and ``T[l+1, l] = E-_{l+1} M_{l+1} E+_l^T``
-    with every row of E holding ``n_terms`` (index, value) pairs on the link variables.
+    ``T[l, l] = E-_l M_l E-_l^T + E+_l M_{l+1} E+_l^T``, ``T[l+1, l] = E-_{l+1} M_{l+1} E+_l^T``;
+    row i of every E- (E+) has ``n_terms`` entries on link variables ``em_idx[i]``
+    (``ep_idx[i]``) with values ``em_val[i, :, l]``: the same pattern on every link, so the sums
+    vectorize over links. ``Sd`` and ``C`` come out link-major for the sequential Cholesky.
     """
-    n_links, nE, n_terms = Em_idx.shape
-    for link in range(n_links):
-        Ml, Mn = M[link], M[link + 1]
-        mi, mv = Em_idx[link], Em_val[link]
-        pi, pv = Ep_idx[link], Ep_val[link]
-        S = Sd[link]
+    nE, n_terms = em_idx.shape
+    L = em_val.shape[2]
+    acc = np.empty(L)
+    for i in range(nE):
+        for j in range(i + 1):
+            for k in range(L):
+                acc[k] = 0.0
+            for a in range(n_terms):
+                ia, ib = em_idx[i, a], ep_idx[i, a]
+                for q in range(n_terms):
+                    ja, jb = em_idx[j, q], ep_idx[j, q]
+                    for k in range(L):
+                        acc[k] += (em_val[i, a, k] * em_val[j, q, k] * M[ia, ja, k]
+                                   + ep_val[i, a, k] * ep_val[j, q, k] * M[ib, jb, k + 1])
+            for k in range(L):
+                Sd[k, i, j] = acc[k]
+        for k in range(L):
+            Sd[k, i, i] += delta
+    for k in range(L):
         for i in range(nE):
-            for j in range(i + 1):
-                v = 0.0
-                for a in range(n_terms):
-                    rm = Ml[mi[i, a]]
-                    rp = Mn[pi[i, a]]
-                    va, vb = mv[i, a], pv[i, a]
-                    for q in range(n_terms):
-                        v += va * mv[j, q] * rm[mi[j, q]] + vb * pv[j, q] * rp[pi[j, q]]
-                S[i, j] = v
-            S[i, i] += delta
-        for i in range(nE):
-            if pad[link, i]:
+            if pad[i, k]:
                 for j in range(nE):
-                    S[i, j] = 0.0
-                    S[j, i] = 0.0
-                S[i, i] = 1.0
-        if link + 1 < n_links:  # T[l+1, l] = E-_{l+1} M_{l+1} E+_l^T
-            ni, nv = Em_idx[link + 1], Em_val[link + 1]
-            B = C[link + 1]
-            for i in range(nE):
-                for j in range(nE):
-                    v = 0.0
-                    if not (pad[link + 1, i] or pad[link, j]):
-                        for a in range(n_terms):
-                            rn = Mn[ni[i, a]]
-                            va = nv[i, a]
-                            for q in range(n_terms):
-                                v += va * pv[j, q] * rn[pi[j, q]]
-                    B[i, j] = v
+                    Sd[k, i, j] = 0.0
+                    Sd[k, j, i] = 0.0
+                Sd[k, i, i] = 1.0
+    for i in range(nE):
+        for j in range(nE):
+            for k in range(L):
+                acc[k] = 0.0
+            for a in range(n_terms):
+                ia = em_idx[i, a]
+                for q in range(n_terms):
+                    jb = ep_idx[j, q]
+                    for k in range(L - 1):
+                        acc[k] += em_val[i, a, k + 1] * ep_val[j, q, k] * M[ia, jb, k + 1]
+            for k in range(L - 1):
+                C[k + 1, i, j] = 0.0 if (pad[i, k + 1] or pad[j, k]) else acc[k]
 
 
 @nb.njit(**_JIT)
@@ -190,7 +225,7 @@ def block_tridiagonal_cholesky(Sd, C, delta, floor):
 
 
 @nb.njit(**_JIT)
-def factor(H, comp_s, comp_m, comp_e, comp_l, M, Em_idx, Em_val, Ep_idx, Ep_val, rho, delta, pad,
+def factor(H, comp_s, comp_m, comp_e, comp_l, M, em_idx, em_val, ep_idx, ep_val, rho, delta, pad,
            Sd, C, floor):
     """Factor every knot's Hessian, form ``M = (H^-1)_LL`` and factor the Schur complement.
 
@@ -198,50 +233,35 @@ def factor(H, comp_s, comp_m, comp_e, comp_l, M, Em_idx, Em_val, Ep_idx, Ep_val,
     factor is not finite: larger values flag rounding trouble (then refactor with a larger ρ).
     """
     largest = factor_knots(H, comp_s, comp_m, comp_e, comp_l, M, rho, floor)
-    schur_blocks(M, Em_idx, Em_val, Ep_idx, Ep_val, delta, pad, Sd, C)
+    schur_blocks(M, em_idx, em_val, ep_idx, ep_val, delta, pad, Sd, C)
     if not block_tridiagonal_cholesky(Sd, C, delta, floor):
         return np.inf
     return largest
 
 
 @nb.njit(**_JIT)
-def _block_solve(H, comp_s, comp_e, v):
-    """``v <- H^-1 v`` for every knot (components are independent; rows of L read contiguously)."""
-    for k in range(H.shape[0]):
-        L = H[k]
-        x = v[k]
-        for c in range(comp_s.shape[0]):
-            s, e = comp_s[c], comp_e[c]
-            for i in range(s, e):
-                w = x[i]
-                for t in range(s, i):
-                    w -= L[i, t] * x[t]
-                x[i] = w / L[i, i]
-            for i in range(e - 1, s - 1, -1):
-                x[i] /= L[i, i]
-                w = x[i]
-                for t in range(s, i):
-                    x[t] -= L[i, t] * w
+def _block_solve(H, comp_s, comp_m, comp_e, v, from_link):
+    """``v <- H^-1 v`` for every knot, vectorized over knots (``v`` is (b, N)).
 
-
-@nb.njit(**_JIT)
-def _block_solve_from(H, comp_s, comp_m, comp_e, v):
-    """As :func:`_block_solve` for a right-hand side that is zero before ``comp_m`` (non-link)."""
-    for k in range(H.shape[0]):
-        L = H[k]
-        x = v[k]
-        for c in range(comp_s.shape[0]):
-            s, m, e = comp_s[c], comp_m[c], comp_e[c]
-            for i in range(m, e):
-                w = x[i]
-                for t in range(m, i):
-                    w -= L[i, t] * x[t]
-                x[i] = w / L[i, i]
-            for i in range(e - 1, s - 1, -1):
-                x[i] /= L[i, i]
-                w = x[i]
-                for t in range(s, i):
-                    x[t] -= L[i, t] * w
+    With ``from_link`` the right-hand side is zero on the non-link variables (before
+    ``comp_m``), so the forward pass starts there.
+    """
+    N = H.shape[2]
+    for c in range(comp_s.shape[0]):
+        s, e = comp_s[c], comp_e[c]
+        first = comp_m[c] if from_link else s
+        for i in range(first, e):
+            for t in range(first, i):
+                for k in range(N):
+                    v[i, k] -= H[i, t, k] * v[t, k]
+            for k in range(N):
+                v[i, k] /= H[i, i, k]
+        for i in range(e - 1, s - 1, -1):
+            for k in range(N):
+                v[i, k] /= H[i, i, k]
+            for t in range(s, i):
+                for k in range(N):
+                    v[t, k] -= H[i, t, k] * v[i, k]
 
 
 @nb.njit(**_JIT)
@@ -257,21 +277,26 @@ def step_length(s, ds, z, dz):
 
 
 @nb.njit(**_JIT)
-def kkt_solve(H, comp_s, comp_m, comp_e, link_pos, Em_idx, Em_val, Ep_idx, Ep_val, Sd, C, rx, ry,
+def kkt_solve(H, comp_s, comp_m, comp_e, link_pos, em_idx, em_val, ep_idx, ep_val, Sd, C, rx, ry,
               dx, dy):
-    """Solve ``[H A^T; A -δI] [dx; dy] = [rx; ry]`` with the factors of :func:`factor`."""
-    N, b = H.shape[0], H.shape[1]
-    n_links, nE, n_terms = Em_idx.shape
+    """Solve ``[H A^T; A -δI] [dx; dy] = [rx; ry]`` with the factors of :func:`factor`.
+
+    ``rx`` and ``dx`` are (b, N) (knot last), ``ry`` and ``dy`` (links, nE).
+    """
+    b, N = rx.shape
+    n_links, nE = ry.shape
+    n_terms = em_idx.shape[1]
     v = rx.copy()
-    _block_solve(H, comp_s, comp_e, v)
+    _block_solve(H, comp_s, comp_m, comp_e, v, False)
     t = np.empty((n_links, nE))
-    for link in range(n_links):
-        for i in range(nE):
-            w = -ry[link, i]
-            for a in range(n_terms):
-                w += Em_val[link, i, a] * v[link, link_pos[Em_idx[link, i, a]]]
-                w += Ep_val[link, i, a] * v[link + 1, link_pos[Ep_idx[link, i, a]]]
-            t[link, i] = w
+    for i in range(nE):
+        for link in range(n_links):
+            t[link, i] = -ry[link, i]
+        for a in range(n_terms):
+            pm, pp = link_pos[em_idx[i, a]], link_pos[ep_idx[i, a]]
+            for link in range(n_links):
+                t[link, i] += (em_val[i, a, link] * v[pm, link]
+                               + ep_val[i, a, link] * v[pp, link + 1])
     for link in range(n_links):
         for i in range(nE):
             w = t[link, i]
@@ -291,22 +316,22 @@ def kkt_solve(H, comp_s, comp_m, comp_e, link_pos, Em_idx, Em_val, Ep_idx, Ep_va
                 w -= Sd[link, j, i] * dy[link, j]
             dy[link, i] = w / Sd[link, i, i]
     # dx = H^-1 rx - H^-1 A^T dy; A^T dy lives on the link variables only
-    for k in range(N):
-        for i in range(b):
-            dx[k, i] = 0.0
-    for link in range(n_links):
-        for i in range(nE):
-            y = dy[link, i]
-            for a in range(n_terms):
-                dx[link, link_pos[Em_idx[link, i, a]]] -= Em_val[link, i, a] * y
-                dx[link + 1, link_pos[Ep_idx[link, i, a]]] -= Ep_val[link, i, a] * y
-    _block_solve_from(H, comp_s, comp_m, comp_e, dx)
-    for k in range(N):
-        for i in range(b):
-            dx[k, i] += v[k, i]
+    for i in range(b):
+        for k in range(N):
+            dx[i, k] = 0.0
+    for i in range(nE):
+        for a in range(n_terms):
+            pm, pp = link_pos[em_idx[i, a]], link_pos[ep_idx[i, a]]
+            for link in range(n_links):
+                y = dy[link, i]
+                dx[pm, link] -= em_val[i, a, link] * y
+                dx[pp, link + 1] -= ep_val[i, a, link] * y
+    _block_solve(H, comp_s, comp_m, comp_e, dx, True)
+    for i in range(b):
+        for k in range(N):
+            dx[i, k] += v[i, k]
 
 
-# ---------------------------------------------------------------------------- structure (setup)
 @nb.njit(**_JIT)
 def row_structure(indptr, indices, data, n_rows, bound_cols, b):
     """Per row of ``[G; bound rows]`` (G in CSC): knot, max |coefficient|, local-column bitmask.
@@ -415,3 +440,77 @@ def csr_from_layout(VT, ptr, comp_s, comp_n, b):
                         data[q] = VT[i, p]
                         q += 1
     return indptr, indices, data
+
+
+# ---------------------------------------------------------------------------- interior point
+@nb.njit(**_JIT)
+def inequality_terms(s, z, g_x, h, row_norm, delta_in, rg, scaled, d, correction):
+    """One pass over the rows of G: residual, scaling and the predictor's correction.
+
+    ``rg = Gx + s - h``, ``scaled = s + δ_in z``, ``d = z / scaled``, ``correction =
+    (z rg - s z) / scaled``; returns ``(s^T z, max |rg| row_norm)``.
+    """
+    sz = 0.0
+    worst = 0.0
+    for i in range(s.shape[0]):
+        r = g_x[i] + s[i] - h[i]
+        rg[i] = r
+        sz += s[i] * z[i]
+        worst = max(worst, abs(r) * row_norm[i])
+        sc = s[i] + delta_in * z[i]
+        scaled[i] = sc
+        d[i] = z[i] / sc
+        correction[i] = (z[i] * r - s[i] * z[i]) / sc
+    return sz, worst
+
+
+@nb.njit(**_JIT)
+def affine_step(s, z, rg, d, g_dx, correction, delta_in, ds, dz):
+    """Predictor direction ``dz = d G dx + correction``, ``ds = -rg - G dx + δ_in dz``.
+
+    Returns ``(step to the boundary, complementarity after that step)``.
+    """
+    step = 1.0
+    for i in range(s.shape[0]):
+        zi = d[i] * g_dx[i] + correction[i]
+        si = -rg[i] - g_dx[i] + delta_in * zi
+        dz[i] = zi
+        ds[i] = si
+        if si < 0.0:
+            step = min(step, -s[i] / si)
+        if zi < 0.0:
+            step = min(step, -z[i] / zi)
+    gap = 0.0
+    for i in range(s.shape[0]):
+        gap += (s[i] + step * ds[i]) * (z[i] + step * dz[i])
+    return step, gap
+
+
+@nb.njit(**_JIT)
+def centering(ds, dz, scaled, sigma_mu, correction, extra):
+    """Corrector: ``extra = (σμ - ds dz) / scaled`` and ``correction += extra``."""
+    for i in range(ds.shape[0]):
+        e = (sigma_mu - ds[i] * dz[i]) / scaled[i]
+        extra[i] = e
+        correction[i] += e
+
+
+@nb.njit(**_JIT)
+def take_step(s, z, g_x, rg, d, g_dx, correction, delta_in, fraction, ds, dz):
+    """Corrector direction, step ``fraction`` of the way to the boundary, update s, z, G x."""
+    step = 1.0
+    for i in range(s.shape[0]):
+        zi = d[i] * g_dx[i] + correction[i]
+        si = -rg[i] - g_dx[i] + delta_in * zi
+        dz[i] = zi
+        ds[i] = si
+        if si < 0.0:
+            step = min(step, -s[i] / si)
+        if zi < 0.0:
+            step = min(step, -z[i] / zi)
+    step = min(1.0, fraction * step)
+    for i in range(s.shape[0]):
+        s[i] += step * ds[i]
+        z[i] += step * dz[i]
+        g_x[i] += step * g_dx[i]
+    return step
