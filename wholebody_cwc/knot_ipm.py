@@ -70,6 +70,7 @@ class KnotBandedQp:
         self.n, self.b, self.N = n, b, N
         A = problem.A.tocsr()
         A.sum_duplicates()
+        A.sort_indices()
         row_nnz = np.diff(A.indptr)
         if np.any(row_nnz == 0):
             raise KnotStructureError("the QP has an empty equality row.")
@@ -83,10 +84,8 @@ class KnotBandedQp:
         multi = np.flatnonzero(row_nnz > 1)
         Am = A[multi].tocoo()
         knot_of_entry = Am.col // b
-        low = np.full(len(multi), N)
-        np.minimum.at(low, Am.row, knot_of_entry)
-        high = np.zeros(len(multi), dtype=int)
-        np.maximum.at(high, Am.row, knot_of_entry)
+        low = A.indices[A.indptr[multi]] // b  # columns are sorted in every row
+        high = A.indices[A.indptr[multi + 1] - 1] // b
         if np.any(high - low > 1):
             raise KnotStructureError("an equality row couples non-consecutive knots.")
         link = np.minimum(low, N - 2)
@@ -213,7 +212,7 @@ class KnotBandedQp:
         for comp in range(n_components):
             component_of[self.comp_s[comp] : self.comp_e[comp]] = comp
         sizes = self.comp_e - self.comp_s
-        self.ptr, order, self.VT = kernels.row_layout(
+        self.ptr, order, self.VT, indptr, indices, data = kernels.row_layout(
             G.indptr.astype(np.int64), G.indices.astype(np.int64), G.data, G.shape[0],
             bound_cols, bound_vals, b, row_knot, row_norm, as_int(position), component_of,
             self.comp_s, n_components, int(sizes.max()),
@@ -221,11 +220,8 @@ class KnotBandedQp:
         self.row_norm = row_norm[order]  # max |coefficient| of every row: residuals in QP units
         self.h = h[order] / self.row_norm
         self.comp_n = as_int(sizes)
-        indptr, indices, data = kernels.csr_from_layout(
-            self.VT, self.ptr, self.comp_s, self.comp_n, b
-        )
         # scipy's matrix-vector products are ~2x faster than a numba loop here
-        self.G = sp.csr_matrix((data, indices.astype(np.int32), indptr.astype(np.int32)), (m, n))
+        self.G = sp.csr_matrix((data, indices, indptr), (m, n))
         self.GT = self.G.T
         self.W = np.zeros((int(sizes.max()) + 1, max(int(np.diff(self.ptr, axis=1).max()), 1)))
         # cost entries in blocks
@@ -317,9 +313,10 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
                    max_iterations: int = 60, verbose: bool = False):
     """Mehrotra predictor-corrector on a :class:`KnotBandedQp`.
 
-    Stops when the equality and inequality residuals are below ``tolerance`` (absolute, rows of
-    G scaled to unit max-norm), the dual residual below ``tolerance * max(1, |c|_inf)`` and
-    the complementarity ``s^T z`` below ``gap_tolerance * max(1, |objective|)``.
+    Stops, as PIQP with ``eps_abs = tolerance`` and ``eps_rel = 1e-10``, when the equality and
+    inequality residuals (in the QP's units) are below ``tolerance + 1e-10 max(|Ax|, |b|, |Gx|,
+    |h|)``, the dual residual below ``tolerance + 1e-10 max(|Px|, |A^T y|, |G^T z|, |c|)`` (inf
+    norms) and the complementarity ``s^T z`` below ``gap_tolerance * max(1, |objective|)``.
 
     Returns:
         ``(x in the problem's order or None, status, iterations)`` with status ``"solved"``,
@@ -346,28 +343,29 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
     z = z + max(-1.5 * z.min(), 0.0) + 1e-6
     sz = s @ z
     s, z = s + 0.5 * sz / z.sum(), z + 0.5 * sz / s.sum()
-    free = ~qp.fixed
     rg, scaled, d, correction, extra, ds, dz = (np.empty(m) for _ in range(7))
+    rd = np.empty(qp.n)
     for iteration in range(max_iterations + 1):
         p_x = P @ x
-        a_y, g_z = AT @ y, GT(z)
-        rd = p_x + c + a_y + g_z
-        rp = A @ x - b
-        sz, worst = kernels.inequality_terms(s, z, g_x, h, qp.row_norm, delta_in, rg, scaled, d,
-                                             correction)
+        dual, largest = kernels.dual_terms(p_x, c, AT @ y, GT(z), qp.fixed, rd)
+        a_x = A @ x
+        rp = a_x - b
+        sz, worst, size = kernels.inequality_terms(s, z, g_x, h, qp.row_norm, delta_in, rg,
+                                                   scaled, d, correction)
         objective = float(0.5 * x @ p_x + c @ x)
         primal = max(float(np.abs(rp).max(initial=0.0)), worst)
-        dual = float(np.abs(rd[free]).max())
-        # as PIQP: absolute tolerance plus 1e-10 relative to the largest term of the residual
-        dual_scale = 1.0 + 1e-10 / tolerance * max(
-            float(np.abs(t[free]).max(initial=0.0)) for t in (p_x, a_y, g_z, c)
+        # as PIQP (eps_rel = 1e-10): absolute tolerance plus a relative part
+        primal_scale = 1.0 + 1e-10 / tolerance * max(
+            size, float(np.abs(a_x).max(initial=0.0)), float(np.abs(b).max(initial=0.0))
         )
+        # as PIQP: absolute tolerance plus 1e-10 relative to the largest term of the residual
+        dual_scale = 1.0 + 1e-10 / tolerance * largest
         if verbose:
             print(f"{iteration:3d}  obj {objective: .9e}  primal {primal:.1e}  dual {dual:.1e}  "
                   f"s'z {sz:.1e}")
         if not np.isfinite(objective + primal + dual + sz):
             return None, "failed", iteration
-        if (primal <= tolerance and dual <= tolerance * dual_scale
+        if (primal <= tolerance * primal_scale and dual <= tolerance * dual_scale
                 and sz <= gap_tolerance * max(1.0, abs(objective))):
             return qp.original(x), "solved", iteration
         if iteration == max_iterations:

@@ -369,20 +369,28 @@ def row_structure(indptr, indices, data, n_rows, bound_cols, b):
 @nb.njit(**_JIT)
 def row_layout(indptr, indices, data, n_rows, bound_cols, bound_vals, b, knot, largest,
                position, component, comp_s, n_components, nc_max):
-    """Rows sorted by (component, knot), scaled to unit max-norm, coefficients column-major.
+    """Rows sorted by (component, knot), scaled to unit max-norm, in two layouts.
 
-    Returns ``(ptr (n_components, N + 1), order (sorted slot -> row), VT (nc_max, rows))``.
+    Coefficients column-major (``VT``) for the condensation, CSR (columns in the permuted order)
+    for products.
+
+    Returns ``(ptr (n_components, N + 1), order (sorted slot -> row), VT (nc_max, rows),
+    csr_indptr, csr_indices, csr_data)``.
     """
     m = knot.shape[0]
-    N = (indptr.shape[0] - 1) // b
+    n = indptr.shape[0] - 1
+    N = n // b
     comp = np.full(m, -1, dtype=np.int64)
-    for j in range(indptr.shape[0] - 1):
+    row_nnz = np.zeros(m, dtype=np.int64)
+    for j in range(n):
         c = component[position[j % b]]
         for p in range(indptr[j], indptr[j + 1]):
             if data[p] != 0.0:
                 comp[indices[p]] = c
+                row_nnz[indices[p]] += 1
     for t in range(bound_cols.shape[0]):
         comp[n_rows + t] = component[position[bound_cols[t] % b]]
+        row_nnz[n_rows + t] = 1
     counts = np.zeros(n_components * N + 1, dtype=np.int64)
     for r in range(m):
         counts[comp[r] * N + knot[r] + 1] += 1
@@ -400,46 +408,36 @@ def row_layout(indptr, indices, data, n_rows, bound_cols, bound_vals, b, knot, l
         slot[r] = fill[g]
         order[fill[g]] = r
         fill[g] += 1
+    csr_indptr = np.zeros(m + 1, dtype=np.int32)
+    for r in range(m):
+        csr_indptr[slot[r] + 1] = row_nnz[r]
+    for q in range(m):
+        csr_indptr[q + 1] += csr_indptr[q]
+    csr_indices = np.empty(csr_indptr[m], dtype=np.int32)
+    csr_data = np.empty(csr_indptr[m])
+    cursor = csr_indptr[:-1].copy()
     VT = np.zeros((nc_max, m))
-    for j in range(indptr.shape[0] - 1):
+    for j in range(n):
         i = position[j % b]
+        new_col = (j // b) * b + i
         for p in range(indptr[j], indptr[j + 1]):
             r = indices[p]
             if data[p] != 0.0:
-                VT[i - comp_s[comp[r]], slot[r]] = data[p] / largest[r]
+                v = data[p] / largest[r]
+                q = slot[r]
+                VT[i - comp_s[comp[r]], q] = v
+                csr_indices[cursor[q]] = new_col
+                csr_data[cursor[q]] = v
+                cursor[q] += 1
     for t in range(bound_cols.shape[0]):
         r = n_rows + t
-        i = position[bound_cols[t] % b]
-        VT[i - comp_s[comp[r]], slot[r]] = bound_vals[t]
-    return ptr, order, VT
-
-
-@nb.njit(**_JIT)
-def csr_from_layout(VT, ptr, comp_s, comp_n, b):
-    """G in CSR (rows in layout order, columns in the permuted order), zeros dropped."""
-    m = VT.shape[1]
-    N = ptr.shape[1] - 1
-    indptr = np.zeros(m + 1, dtype=np.int64)
-    for c in range(comp_s.shape[0]):
-        for k in range(N):
-            for p in range(ptr[c, k], ptr[c, k + 1]):
-                for i in range(comp_n[c]):
-                    if VT[i, p] != 0.0:
-                        indptr[p + 1] += 1
-    for p in range(m):
-        indptr[p + 1] += indptr[p]
-    indices = np.empty(indptr[m], dtype=np.int64)
-    data = np.empty(indptr[m])
-    for c in range(comp_s.shape[0]):
-        for k in range(N):
-            for p in range(ptr[c, k], ptr[c, k + 1]):
-                q = indptr[p]
-                for i in range(comp_n[c]):
-                    if VT[i, p] != 0.0:
-                        indices[q] = k * b + comp_s[c] + i
-                        data[q] = VT[i, p]
-                        q += 1
-    return indptr, indices, data
+        j = bound_cols[t]
+        i = position[j % b]
+        q = slot[r]
+        VT[i - comp_s[comp[r]], q] = bound_vals[t]
+        csr_indices[cursor[q]] = (j // b) * b + i
+        csr_data[cursor[q]] = bound_vals[t]
+    return ptr, order, VT, csr_indptr, csr_indices, csr_data
 
 
 # ---------------------------------------------------------------------------- interior point
@@ -448,20 +446,23 @@ def inequality_terms(s, z, g_x, h, row_norm, delta_in, rg, scaled, d, correction
     """One pass over the rows of G: residual, scaling and the predictor's correction.
 
     ``rg = Gx + s - h``, ``scaled = s + δ_in z``, ``d = z / scaled``, ``correction =
-    (z rg - s z) / scaled``; returns ``(s^T z, max |rg| row_norm)``.
+    (z rg - s z) / scaled``; returns ``(s^T z, max |rg|, max(|G x|, |h|))``, the last two in the
+    QP's own row units (times ``row_norm``).
     """
     sz = 0.0
     worst = 0.0
+    largest = 0.0
     for i in range(s.shape[0]):
         r = g_x[i] + s[i] - h[i]
         rg[i] = r
         sz += s[i] * z[i]
         worst = max(worst, abs(r) * row_norm[i])
+        largest = max(largest, abs(g_x[i]) * row_norm[i], abs(h[i]) * row_norm[i])
         sc = s[i] + delta_in * z[i]
         scaled[i] = sc
         d[i] = z[i] / sc
         correction[i] = (z[i] * r - s[i] * z[i]) / sc
-    return sz, worst
+    return sz, worst, largest
 
 
 @nb.njit(**_JIT)
@@ -514,3 +515,17 @@ def take_step(s, z, g_x, rg, d, g_dx, correction, delta_in, fraction, ds, dz):
         z[i] += step * dz[i]
         g_x[i] += step * g_dx[i]
     return step
+
+
+@nb.njit(**_JIT)
+def dual_terms(p_x, c, a_y, g_z, fixed, rd):
+    """``rd = Px + c + A^T y + G^T z`` and, over the free variables, ``(max |rd|, max |term|)``."""
+    worst = 0.0
+    largest = 0.0
+    for i in range(rd.shape[0]):
+        r = p_x[i] + c[i] + a_y[i] + g_z[i]
+        rd[i] = r
+        if not fixed[i]:
+            worst = max(worst, abs(r))
+            largest = max(largest, abs(p_x[i]), abs(c[i]), abs(a_y[i]), abs(g_z[i]))
+    return worst, largest
