@@ -270,14 +270,15 @@ class KnotBandedQp:
         """Solve the factored KKT system for right-hand sides ``rx`` (n,) and ``ry``."""
         from . import knot_ipm_kernels as kernels
 
-        rx = np.ascontiguousarray(np.where(self.fixed, 0.0, rx).reshape(self.N, self.b).T)
-        dx = np.empty((self.b, self.N))
-        dy = np.empty((self.N - 1, self.nE))
+        dx = np.empty(self.n)
+        dy = np.empty(ry.shape[0])
         kernels.kkt_solve(
             self.H, self.comp_s, self.comp_m, self.comp_e, self.link_pos, self.em_idx, self.em_val,
-            self.ep_idx, self.ep_val, self.Sd, self.C, rx, ry.reshape(self.N - 1, self.nE), dx, dy,
+            self.ep_idx, self.ep_val, self.Sd, self.C, self.fixed.reshape(self.N, self.b),
+            rx.reshape(self.N, self.b), ry.reshape(self.N - 1, self.nE),
+            dx.reshape(self.N, self.b), dy.reshape(self.N - 1, self.nE),
         )
-        return dx.T.reshape(-1), dy.reshape(-1)
+        return dx, dy
 
 
 def _refined_kkt(qp: KnotBandedQp, d: np.ndarray, rx: np.ndarray, ry: np.ndarray,

@@ -277,16 +277,21 @@ def step_length(s, ds, z, dz):
 
 
 @nb.njit(**_JIT)
-def kkt_solve(H, comp_s, comp_m, comp_e, link_pos, em_idx, em_val, ep_idx, ep_val, Sd, C, rx, ry,
-              dx, dy):
+def kkt_solve(H, comp_s, comp_m, comp_e, link_pos, em_idx, em_val, ep_idx, ep_val, Sd, C, fixed,
+              rx_in, ry, dx_out, dy):
     """Solve ``[H A^T; A -δI] [dx; dy] = [rx; ry]`` with the factors of :func:`factor`.
 
-    ``rx`` and ``dx`` are (b, N) (knot last), ``ry`` and ``dy`` (links, nE).
+    ``rx_in`` and ``dx_out`` are (N, b) (knot-major, the variables' order; zero steps on the
+    ``fixed`` variables), ``ry`` and ``dy`` (links, nE). Internally knot index last.
     """
-    b, N = rx.shape
+    N, b = rx_in.shape
     n_links, nE = ry.shape
     n_terms = em_idx.shape[1]
-    v = rx.copy()
+    v = np.empty((b, N))
+    for k in range(N):
+        for i in range(b):
+            v[i, k] = 0.0 if fixed[k, i] else rx_in[k, i]
+    dx = np.empty((b, N))
     _block_solve(H, comp_s, comp_m, comp_e, v, False)
     t = np.empty((n_links, nE))
     for i in range(nE):
@@ -327,9 +332,9 @@ def kkt_solve(H, comp_s, comp_m, comp_e, link_pos, em_idx, em_val, ep_idx, ep_va
                 dx[pm, link] -= em_val[i, a, link] * y
                 dx[pp, link + 1] -= ep_val[i, a, link] * y
     _block_solve(H, comp_s, comp_m, comp_e, dx, True)
-    for i in range(b):
-        for k in range(N):
-            dx[i, k] += v[i, k]
+    for k in range(N):
+        for i in range(b):
+            dx_out[k, i] = dx[i, k] + v[i, k]
 
 
 @nb.njit(**_JIT)
