@@ -108,8 +108,7 @@ class KnotBandedQp:
         bound_vals = np.concatenate([-np.ones(len(lower)), np.ones(len(upper))])
         h = np.concatenate([problem.h, -problem.x_lb[lower], problem.x_ub[upper]])
         row_knot, row_norm, row_mask, ok = kernels.row_structure(
-            G.indptr.astype(np.int64), G.indices.astype(np.int64), G.data, G.shape[0],
-            bound_cols, b,
+            G.indptr, G.indices, G.data, G.shape[0], bound_cols, b,
         )
         if not ok:
             raise KnotStructureError("an inequality row touches two knots.")
@@ -120,11 +119,11 @@ class KnotBandedQp:
         if np.any(P.row // b != P.col // b):
             raise KnotStructureError("the cost couples two knots.")
         # ---- components of a knot block: variables linked by a row of G or an entry of P
-        edges = [(i, j) for i, j in zip(P.row % b, P.col % b, strict=True)]
+        pairs = [np.stack([P.row % b, P.col % b], axis=1)]
         for mask in np.unique(row_mask):
-            members = [i for i in range(b) if (int(mask) >> i) & 1]
-            edges += [(members[0], j) for j in members[1:]]
-        edges = np.array(edges, dtype=int).reshape(-1, 2)
+            members = np.array([i for i in range(b) if (int(mask) >> i) & 1])
+            pairs.append(np.stack([np.full(len(members), members[0]), members], axis=1))
+        edges = np.unique(np.concatenate(pairs), axis=0)
         graph = sp.csr_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), (b, b))
         n_components, labels = connected_components(graph, directed=False)
         is_link = np.zeros(b, dtype=bool)
@@ -213,9 +212,8 @@ class KnotBandedQp:
             component_of[self.comp_s[comp] : self.comp_e[comp]] = comp
         sizes = self.comp_e - self.comp_s
         self.ptr, order, self.VT, indptr, indices, data = kernels.row_layout(
-            G.indptr.astype(np.int64), G.indices.astype(np.int64), G.data, G.shape[0],
-            bound_cols, bound_vals, b, row_knot, row_norm, as_int(position), component_of,
-            self.comp_s, n_components, int(sizes.max()),
+            G.indptr, G.indices, G.data, G.shape[0], bound_cols, bound_vals, b, row_knot,
+            row_norm, as_int(position), component_of, self.comp_s, n_components, int(sizes.max()),
         )
         self.row_norm = row_norm[order]  # max |coefficient| of every row: residuals in QP units
         self.h = h[order] / self.row_norm
