@@ -156,7 +156,7 @@ def test_reduced_and_literal_reach_the_same_optimum(walk, plan):
     np.testing.assert_allclose(literal.r, plan.r, atol=1e-6)
 
 
-@pytest.mark.parametrize("solver", ["clarabel", "knot-ipm"])
+@pytest.mark.parametrize("solver", ["clarabel", "piqp"])
 def test_backends_agree(walk, plan, solver):
     planner, boundary = walk
     other = planner.plan(boundary, solver=solver)
@@ -165,15 +165,16 @@ def test_backends_agree(walk, plan, solver):
     assert np.abs(other.r - plan.r).max() <= 1e-5 * scale * 10
 
 
-def test_piqp_kkt_back_ends_agree_and_bad_name_raises(walk, plan):
+def test_piqp_kkt_back_ends_agree_and_bad_name_raises(walk):
     """PIQP's default ``sparse_ldlt_cond`` and its ``sparse_ldlt`` reach the same optimum."""
     from wholebody_cwc import SolverError
     from wholebody_cwc.qp_solvers import PiqpBackend
 
     planner, boundary = walk
+    condensed = planner.plan(boundary, solver="piqp")
     other = planner.plan(boundary, solver=PiqpBackend(kkt_solver="sparse_ldlt"))
-    assert other.solver["objective"] == pytest.approx(plan.solver["objective"], rel=1e-9)
-    np.testing.assert_allclose(other.r, plan.r, atol=1e-7)
+    assert other.solver["objective"] == pytest.approx(condensed.solver["objective"], rel=1e-9)
+    np.testing.assert_allclose(other.r, condensed.r, atol=1e-7)
     with pytest.raises(SolverError, match="sparse_ldlt_cond"):
         planner.plan(boundary, solver=PiqpBackend(kkt_solver="cholesky"))
 

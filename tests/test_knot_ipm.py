@@ -15,11 +15,9 @@ from wholebody_cwc import (
     PlanningError,
     SolverError,
 )
+from wholebody_cwc.knot_ipm import KnotBandedQp, KnotIpmBackend, KnotStructureError
 from wholebody_cwc.qp_solvers import ClarabelBackend, PiqpBackend, QpProblem
 from wholebody_cwc.scenarios import flat_walk_footsteps
-
-pytest.importorskip("numba")
-from wholebody_cwc.knot_ipm import KnotBandedQp, KnotIpmBackend, KnotStructureError  # noqa: E402
 
 TIMING = GaitTiming(
     dt=0.05,

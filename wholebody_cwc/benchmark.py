@@ -84,7 +84,7 @@ def _run_cvxpy(case: str, plan_dict: dict, repeat: int) -> dict:
 
 
 def run_benchmarks(
-    solvers=("piqp", "clarabel", "knot-ipm", "proxsuite"),
+    solvers=("knot-ipm", "piqp", "clarabel", "proxsuite"),
     repeat: int = 5,
     scaling=SCALING_KNOTS,
     cvxpy: bool = True,
@@ -104,8 +104,8 @@ def run_benchmarks(
     if cvxpy:
         tasks.append(("paper-flat-ellipsoid", "paper-ellipsoid", "cvxpy-clarabel"))
     tasks += [(f"scaling-{n}", "paper-box", DEFAULT_SOLVER) for n in scaling]
-    if "knot-ipm" in solvers and DEFAULT_SOLVER != "knot-ipm":  # its scaling, for comparison
-        tasks += [(f"scaling-{n}", "paper-box", "knot-ipm") for n in scaling]
+    if "piqp" in solvers and DEFAULT_SOLVER != "piqp":  # the general sparse solver, to compare
+        tasks += [(f"scaling-{n}", "paper-box", "piqp") for n in scaling]
     rows = []
     references: dict[str, dict] = {}
     bar = tqdm(tasks, desc="bench", disable=not progress)

@@ -119,7 +119,7 @@ def _bench(args) -> int:
     from .benchmark import SCALING_KNOTS, format_table, run_benchmarks, save_json
 
     # ProxSuite's row takes ~100 s: not in a quick run unless asked for
-    default = "piqp,clarabel,knot-ipm" if args.quick else "piqp,clarabel,knot-ipm,proxsuite"
+    default = "knot-ipm,piqp,clarabel" if args.quick else "knot-ipm,piqp,clarabel,proxsuite"
     solvers = tuple((args.solvers or default).split(","))
     scaling = SCALING_KNOTS if not args.quick else (250, 500)
     result = run_benchmarks(solvers, repeat=args.repeat, scaling=scaling, cvxpy=not args.no_cvxpy)
@@ -131,8 +131,8 @@ def _bench(args) -> int:
 
 REGIONS = list(REGION_NAMES + REGION_KINDS)
 SOLVER_HELP = (
-    "QP backend: piqp, proxsuite, clarabel, knot-ipm (experimental, needs numba) "
-    "(default: piqp; clarabel for ellipsoids)"
+    "QP backend: knot-ipm, piqp, proxsuite, clarabel (default: knot-ipm; clarabel for "
+    "ellipsoids)"
 )
 
 
@@ -238,8 +238,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument(
         "--solvers",
         default=None,
-        help="comma-separated backends for paper-flat (default piqp,clarabel,knot-ipm,proxsuite; "
-        "--quick: piqp,clarabel,knot-ipm); knot-ipm also gets the scaling sweep",
+        help="comma-separated backends for paper-flat (default knot-ipm,piqp,clarabel,proxsuite; "
+        "--quick: knot-ipm,piqp,clarabel); piqp also gets the scaling sweep",
     )
     bench.add_argument(
         "--quick",

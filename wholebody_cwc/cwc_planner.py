@@ -19,7 +19,7 @@ from .weights import CwcWeights
 from .wrench_cone import ContactWrenchCone, WrenchConeCache
 
 #: Default QP backend: the fastest one that meets the accuracy bar (docs/solvers.md).
-DEFAULT_SOLVER = "piqp"
+DEFAULT_SOLVER = "knot-ipm"
 #: Default backend for the ellipsoidal (second-order cone) variant.
 DEFAULT_SOCP_SOLVER = "clarabel"
 #: Built-in CoM regions: derived from the robot's kinematics (``robots/<name>_com_region.json``,

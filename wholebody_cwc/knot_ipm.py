@@ -406,7 +406,7 @@ class KnotIpmBackend(QpBackend):
 
     name = "knot-ipm"
 
-    def __init__(self, tolerance: float = 1e-8, max_iterations: int = 60, verbose: bool = False,
+    def __init__(self, tolerance: float = 1e-8, max_iterations: int = 80, verbose: bool = False,
                  gap_tolerance: float = 1e-7):
         """Configure (see the class docstring)."""
         super().__init__(tolerance, max_iterations, verbose)
