@@ -279,9 +279,6 @@ class KnotBandedQp:
         return dx, dy
 
 
-GONDZIO = 1
-
-
 def _refined_kkt(qp: KnotBandedQp, d: np.ndarray, rx: np.ndarray, ry: np.ndarray,
                  primal_target: float, dual_target: float | None, max_steps: int = 3):
     """KKT solve with iterative refinement against the unregularized system.
