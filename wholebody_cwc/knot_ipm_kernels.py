@@ -47,13 +47,14 @@ def condense(H, p_knot, p_i, p_j, p_val, rho, d, comp_s, comp_n, ptr, VT, W, fix
     then knot (``ptr[c, k]`` .. ``ptr[c, k + 1]``), ``d`` in the same order. Fixed variables get
     an identity row and column.
     """
-    b, N = H.shape[0], H.shape[2]
-    for i in range(b):
-        for j in range(b):
+    N = H.shape[2]
+    for c in range(comp_s.shape[0]):  # only the components' lower triangles are ever read
+        for i in range(comp_s[c], comp_s[c] + comp_n[c]):
+            for j in range(comp_s[c], i):
+                for k in range(N):
+                    H[i, j, k] = 0.0
             for k in range(N):
-                H[i, j, k] = 0.0
-        for k in range(N):
-            H[i, i, k] = rho
+                H[i, i, k] = rho
     for t in range(p_knot.shape[0]):
         H[p_i[t], p_j[t], p_knot[t]] += p_val[t]
     for c in range(comp_s.shape[0]):
@@ -74,9 +75,11 @@ def condense(H, p_knot, p_i, p_j, p_val, rho, d, comp_s, comp_n, ptr, VT, W, fix
                     H[a + i, a + j, k] += v
     for f in range(fixed_knot.shape[0]):
         k, i = fixed_knot[f], fixed_idx[f]
-        for j in range(b):
-            H[i, j, k] = 0.0
-            H[j, i, k] = 0.0
+        for c in range(comp_s.shape[0]):
+            if comp_s[c] <= i < comp_s[c] + comp_n[c]:
+                for j in range(comp_s[c], comp_s[c] + comp_n[c]):
+                    H[i, j, k] = 0.0
+                    H[j, i, k] = 0.0
         H[i, i, k] = 1.0
 
 
