@@ -344,9 +344,10 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
     s, z = s + 0.5 * sz / z.sum(), z + 0.5 * sz / s.sum()
     rg, scaled, d, correction, extra, ds, dz = (np.empty(m) for _ in range(7))
     rd = np.empty(qp.n)
+    dual = np.inf
     for iteration in range(max_iterations + 1):
         p_x = P @ x
-        dual, largest = kernels.dual_terms(p_x, c, AT @ y, GT(z), qp.fixed, rd)
+        a_y = AT @ y
         a_x = A @ x
         rp = a_x - b
         sz, worst, size = kernels.inequality_terms(s, z, g_x, h, qp.row_norm, delta_in, rg,
@@ -357,15 +358,20 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
         primal_scale = 1.0 + 1e-10 / tolerance * max(
             size, float(np.abs(a_x).max(initial=0.0)), float(np.abs(b).max(initial=0.0))
         )
-        # as PIQP: absolute tolerance plus 1e-10 relative to the largest term of the residual
-        dual_scale = 1.0 + 1e-10 / tolerance * largest
+        gap_limit = gap_tolerance * max(1.0, abs(objective))
+        # the dual residual (one product with G^T) only once the other two are within 1000x:
+        # before, the predictor's right-hand side needs only G^T (z + correction)
+        near = primal <= 1e3 * tolerance * primal_scale and sz <= 1e3 * gap_limit
+        if near or dual < 1e3 * tolerance:
+            dual, largest = kernels.dual_terms(p_x, c, a_y, GT(z), qp.fixed, rd)
+            dual_scale = 1.0 + 1e-10 / tolerance * largest  # as PIQP: tolerance + relative part
         if verbose:
             print(f"{iteration:3d}  obj {objective: .9e}  primal {primal:.1e}  dual {dual:.1e}  "
                   f"s'z {sz:.1e}")
-        if not np.isfinite(objective + primal + dual + sz):
+        if not np.isfinite(objective + primal + sz):
             return None, "failed", iteration
-        if (primal <= tolerance * primal_scale and dual <= tolerance * dual_scale
-                and sz <= gap_tolerance * max(1.0, abs(objective))):
+        if (near and primal <= tolerance * primal_scale and dual <= tolerance * dual_scale
+                and sz <= gap_limit):
             return qp.original(x), "solved", iteration
         if iteration == max_iterations:
             break
@@ -378,10 +384,14 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
                 break
             regularization *= 100.0
         primal_target = 0.5 * max(tolerance, primal)
-        late = dual < 10.0 * tolerance * dual_scale
+        late = near and dual < 10.0 * tolerance * dual_scale
         dual_target = 0.5 * max(tolerance * dual_scale, dual) if late else None
         # predictor (affine scaling, rc = s z), then Mehrotra's corrector (rc = s z + ds dz - σμ)
-        rx = -rd - GT(correction)
+        if near or dual < 1e3 * tolerance:
+            rx = -rd - GT(correction)
+        else:
+            rx = -(p_x + c + a_y) - GT(z + correction)
+            rx[qp.fixed] = 0.0
         dx, dy, g_dx = _refined_kkt(qp, d, rx, -rp, primal_target, None)
         step, gap = kernels.affine_step(s, z, rg, d, g_dx, correction, delta_in, ds, dz)
         sigma = (gap / m / mu) ** 3
