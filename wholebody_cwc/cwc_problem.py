@@ -251,7 +251,7 @@ class CwcProblem:
             )
         if self.relax:
             blocks["margin_floor"] = self._margin_floor_rows()
-        self.G = sp.vstack([blk[0] for blk in blocks.values()]).tocsc()
+        self.G = sp.vstack([sp.csr_matrix(blk[0]) for blk in blocks.values()], format="csr").tocsc()
         self.G.eliminate_zeros()  # e.g. friction facets have no torque part
         self.h = np.concatenate([blk[1] for blk in blocks.values()])
         self.row_counts = {"integration": equality.shape[0], "boundary": row - equality.shape[0]}
@@ -315,7 +315,7 @@ class CwcProblem:
         p = self.disturbance_points[knots]
         transformed = np.hstack([a[:, :3] + np.cross(a[:, 3:], p), a[:, 3:]])
         q_inverse = np.linalg.inv(self.disturbance_norm)
-        scale = np.sqrt(np.einsum("ri,ij,rj->r", transformed, q_inverse, transformed))
+        scale = np.sqrt(((transformed @ q_inverse) * transformed).sum(axis=1))
         return knots, -a / scale[:, None]
 
     def _margin_rows(self):
@@ -324,7 +324,6 @@ class CwcProblem:
         self._margin_knots, self._margin_abar = knots, abar
         m, weight = self.mass, self.mass * self.gravity
         n_rows = len(knots)
-        row = np.arange(n_rows)
         # wrench = [m r̈ - m g ; k̇_O - r × m g] and -r × (m g) = skew(m g) r, so the row is
         # ε - m ā_f.r̈ - ā_τ.k̇_O - ā_τ.(skew(m g) r) <= -m ā_f.g, and
         # -ā_τ.(skew(m g) r) = (skew(m g) ā_τ).r because skew(m g)^T = -skew(m g).
@@ -339,8 +338,10 @@ class CwcProblem:
         vals.append(r_coefficient)
         col = np.hstack(cols)
         val = np.hstack(vals)
-        matrix = sp.csc_matrix(
-            (val.ravel(), (np.repeat(row, col.shape[1]), col.ravel())), (n_rows, self.n_variables)
+        # every row has the same number of entries: CSR directly, no sort
+        matrix = sp.csr_matrix(
+            (val.ravel(), col.ravel(), col.shape[1] * np.arange(n_rows + 1)),
+            (n_rows, self.n_variables),
         )
         rhs = -m * abar[:, :3] @ self.gravity
         return matrix, rhs
@@ -452,8 +453,8 @@ class CwcProblem:
         if self.relax:  # A r - σ_r ||A_row|| <= b
             col = np.hstack([col, self.index(self._region_slack, knots)[:, None]])
             val = np.hstack([val, -np.linalg.norm(a, axis=1, keepdims=True)])
-        matrix = sp.csc_matrix(
-            (val.ravel(), (np.repeat(np.arange(n_rows), col.shape[1]), col.ravel())),
+        matrix = sp.csr_matrix(  # the same number of entries in every row: CSR directly
+            (val.ravel(), col.ravel(), col.shape[1] * np.arange(n_rows + 1)),
             (n_rows, self.n_variables),
         )
         self._region_knots = knots
@@ -535,7 +536,7 @@ class CwcProblem:
             cols.append(self.index(S, knots))
             vals.append(np.full(n, -1.0))
             row += 1
-        matrix = sp.csc_matrix(
+        matrix = sp.csr_matrix(
             (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
             (20 * n, self.n_variables),
         )
