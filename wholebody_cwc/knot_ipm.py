@@ -26,6 +26,7 @@ infeasible schedules keep PIQP's infeasibility certificate and the planner's dia
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
@@ -404,6 +405,24 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
     return qp.original(x), "max_iterations", max_iterations
 
 
+@functools.cache
+def warm_up() -> float:
+    """Load (or, the first time after installation, compile) the kernels; returns seconds.
+
+    Solves a 3-knot QP once a process, so that the kernels' loading (~0.3 s; compilation ~6 s,
+    cached on disk by numba) is not counted in the first plan's ``solve_time_s``, as importing
+    PIQP or Clarabel is not.
+    """
+    start = time.perf_counter()
+    n = 6
+    A = sp.csc_matrix(([1.0, -1.0, 1.0, -1.0, 1.0], ([0, 0, 1, 1, 2], [2, 0, 4, 2, 1])), (3, n))
+    G = sp.csc_matrix((np.ones(n), (np.arange(n), np.arange(n))), (n, n))
+    qp = QpProblem(sp.diags(np.ones(n)).tocsc(), -np.ones(n), A, np.zeros(3), G, np.ones(n),
+                   np.full(n, -1.0), np.full(n, np.inf), None, 2)
+    interior_point(KnotBandedQp(qp))
+    return time.perf_counter() - start
+
+
 class KnotIpmBackend(QpBackend):
     """``knot-ipm``: the structure-exploiting interior point of this module, PIQP as fallback.
 
@@ -418,9 +437,10 @@ class KnotIpmBackend(QpBackend):
 
     def __init__(self, tolerance: float = 1e-8, max_iterations: int = 80, verbose: bool = False,
                  gap_tolerance: float = 1e-7):
-        """Configure (see the class docstring)."""
+        """Configure (see the class docstring) and load the compiled kernels (:func:`warm_up`)."""
         super().__init__(tolerance, max_iterations, verbose)
         self.gap_tolerance = gap_tolerance
+        warm_up()
 
     def solve(self, problem: QpProblem, initial_guess: np.ndarray | None = None) -> QpSolution:
         """Solve; a non-knot-banded or unsolved QP goes to PIQP (``raw_status`` says why)."""
