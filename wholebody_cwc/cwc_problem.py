@@ -251,7 +251,8 @@ class CwcProblem:
             )
         if self.relax:
             blocks["margin_floor"] = self._margin_floor_rows()
-        self.G = sp.vstack([sp.csr_matrix(blk[0]) for blk in blocks.values()], format="csr").tocsc()
+        # CSR: the rows are built row-wise; backends that want CSC convert (PIQP, Clarabel)
+        self.G = sp.vstack([sp.csr_matrix(blk[0]) for blk in blocks.values()], format="csr")
         self.G.eliminate_zeros()  # e.g. friction facets have no torque part
         self.h = np.concatenate([blk[1] for blk in blocks.values()])
         self.row_counts = {"integration": equality.shape[0], "boundary": row - equality.shape[0]}
@@ -299,24 +300,31 @@ class CwcProblem:
         )
 
     def margin_vectors_per_row(self) -> tuple[np.ndarray, np.ndarray]:
-        """(knot of every margin row, ā of every row (rows, 6)), eq. 8, vectorized over rows."""
+        """(knot of every margin row, ā of every row (rows, 6)), eq. 8, vectorized over rows.
+
+        ā depends on the knot's phase (its facets) and disturbance point only: it is computed
+        once for every distinct (phase, p_w), then gathered row by row.
+        """
         phase = self.schedule.phase_of_knot
         facet_counts = np.array([cone.n_facets for cone in self.cones])
         knots = np.repeat(np.arange(self.n_knots), facet_counts[phase])
-        # facet k of every row: concatenate each knot's phase facets
-        offsets = np.concatenate([[0], np.cumsum(facet_counts)])
-        all_facets = np.vstack([cone.facets for cone in self.cones])
-        start = offsets[phase[knots]]
-        local = np.arange(len(knots)) - np.repeat(
-            np.concatenate([[0], np.cumsum(facet_counts[phase])[:-1]]), facet_counts[phase]
+        keys, group = np.unique(
+            np.column_stack([phase, self.disturbance_points]), axis=0, return_inverse=True
         )
-        a = all_facets[start + local]
-        # ā = -a / sqrt(a^T T Q^-1 T^T a), with T^T a = [a_f + a_τ × p ; a_τ] (eq. 6)
-        p = self.disturbance_points[knots]
-        transformed = np.hstack([a[:, :3] + np.cross(a[:, 3:], p), a[:, 3:]])
+        group = group.ravel()
         q_inverse = np.linalg.inv(self.disturbance_norm)
-        scale = np.sqrt(((transformed @ q_inverse) * transformed).sum(axis=1))
-        return knots, -a / scale[:, None]
+        blocks = []
+        for key in keys:
+            a = self.cones[int(key[0])].facets
+            # ā = -a / sqrt(a^T T Q^-1 T^T a), with T^T a = [a_f + a_τ × p ; a_τ] (eq. 6)
+            transformed = np.hstack([a[:, :3] + np.cross(a[:, 3:], key[1:]), a[:, 3:]])
+            scale = np.sqrt(((transformed @ q_inverse) * transformed).sum(axis=1))
+            blocks.append(-a / scale[:, None])
+        sizes = np.array([len(block) for block in blocks])
+        offsets = np.concatenate([[0], np.cumsum(sizes)])
+        counts = facet_counts[phase]  # rows of every knot, knot-major
+        local = np.arange(len(knots)) - np.repeat(np.cumsum(counts) - counts, counts)
+        return knots, np.vstack(blocks)[offsets[group[knots]] + local]
 
     def _margin_rows(self):
         """Eq. 10: ``ε - ā_f.(m r̈) - ā_τ.(k̇_O + (m g) × ... r) <= -m ā_f.g`` per facet."""

@@ -102,7 +102,7 @@ class KnotBandedQp:
 
         if b > 63:
             raise KnotStructureError(f"knot blocks of {b} variables (at most 63 supported).")
-        G = problem.G.tocsc()
+        G = problem.G.tocsr()
         lower = np.flatnonzero(np.isfinite(problem.x_lb))
         upper = np.flatnonzero(np.isfinite(problem.x_ub))
         bound_cols = np.concatenate([lower, upper]).astype(np.int64)
@@ -213,7 +213,7 @@ class KnotBandedQp:
             component_of[self.comp_s[comp] : self.comp_e[comp]] = comp
         sizes = self.comp_e - self.comp_s
         self.ptr, order, self.VT, indptr, indices, data = kernels.row_layout(
-            G.indptr, G.indices, G.data, G.shape[0], bound_cols, bound_vals, b, row_knot,
+            G.indptr, G.indices, G.data, G.shape[0], bound_cols, bound_vals, b, N, row_knot,
             row_norm, as_int(position), component_of, self.comp_s, n_components, int(sizes.max()),
         )
         self.row_norm = row_norm[order]  # max |coefficient| of every row: residuals in QP units

@@ -342,7 +342,7 @@ def kkt_solve(H, comp_s, comp_m, comp_e, link_pos, em_idx, em_val, ep_idx, ep_va
 
 @nb.njit(**_JIT)
 def row_structure(indptr, indices, data, n_rows, bound_cols, b):
-    """Per row of ``[G; bound rows]`` (G in CSC): knot, max |coefficient|, local-column bitmask.
+    """Per row of ``[G; bound rows]`` (G in CSR): knot, max |coefficient|, local-column bitmask.
 
     Bound row t (``n_rows + t``) has one entry on column ``bound_cols[t]``. Returns
     ``(knot, largest, mask, ok)``; ``ok`` is False when a row touches two knots.
@@ -352,20 +352,19 @@ def row_structure(indptr, indices, data, n_rows, bound_cols, b):
     largest = np.zeros(m)
     mask = np.zeros(m, dtype=np.int64)
     ok = True
-    for j in range(indptr.shape[0] - 1):
-        k = j // b
-        bit = np.int64(1) << np.int64(j % b)
-        for p in range(indptr[j], indptr[j + 1]):
+    for r in range(n_rows):
+        for p in range(indptr[r], indptr[r + 1]):
             v = data[p]
             if v == 0.0:
                 continue
-            r = indices[p]
+            j = indices[p]
+            k = j // b
             if knot[r] < 0:
                 knot[r] = k
             elif knot[r] != k:
                 ok = False
             largest[r] = max(largest[r], abs(v))
-            mask[r] |= bit
+            mask[r] |= np.int64(1) << np.int64(j % b)
     for t in range(bound_cols.shape[0]):
         j = bound_cols[t]
         knot[n_rows + t] = j // b
@@ -375,27 +374,22 @@ def row_structure(indptr, indices, data, n_rows, bound_cols, b):
 
 
 @nb.njit(**_JIT)
-def row_layout(indptr, indices, data, n_rows, bound_cols, bound_vals, b, knot, largest,
+def row_layout(indptr, indices, data, n_rows, bound_cols, bound_vals, b, N, knot, largest,
                position, component, comp_s, n_components, nc_max):
     """Rows sorted by (component, knot), scaled to unit max-norm, in two layouts.
 
-    Coefficients column-major (``VT``) for the condensation, CSR (columns in the permuted order)
-    for products.
-
-    Returns ``(ptr (n_components, N + 1), order (sorted slot -> row), VT (nc_max, rows),
-    csr_indptr, csr_indices, csr_data)``.
+    G comes in CSR. Coefficients column-major (``VT``) for the condensation, CSR (columns in the
+    permuted order) for products. Returns ``(ptr (n_components, N + 1), order (sorted slot ->
+    row), VT (nc_max, rows), csr_indptr, csr_indices, csr_data)``.
     """
     m = knot.shape[0]
-    n = indptr.shape[0] - 1
-    N = n // b
     comp = np.full(m, -1, dtype=np.int64)
     row_nnz = np.zeros(m, dtype=np.int64)
-    for j in range(n):
-        c = component[position[j % b]]
-        for p in range(indptr[j], indptr[j + 1]):
+    for r in range(n_rows):
+        for p in range(indptr[r], indptr[r + 1]):
             if data[p] != 0.0:
-                comp[indices[p]] = c
-                row_nnz[indices[p]] += 1
+                comp[r] = component[position[indices[p] % b]]
+                row_nnz[r] += 1
     for t in range(bound_cols.shape[0]):
         comp[n_rows + t] = component[position[bound_cols[t] % b]]
         row_nnz[n_rows + t] = 1
@@ -423,28 +417,28 @@ def row_layout(indptr, indices, data, n_rows, bound_cols, bound_vals, b, knot, l
         csr_indptr[q + 1] += csr_indptr[q]
     csr_indices = np.empty(csr_indptr[m], dtype=np.int32)
     csr_data = np.empty(csr_indptr[m])
-    cursor = csr_indptr[:-1].copy()
     VT = np.zeros((nc_max, m))
-    for j in range(n):
-        i = position[j % b]
-        new_col = (j // b) * b + i
-        for p in range(indptr[j], indptr[j + 1]):
-            r = indices[p]
+    for r in range(n_rows):
+        q = slot[r]
+        cursor = csr_indptr[q]
+        base = comp_s[comp[r]]
+        for p in range(indptr[r], indptr[r + 1]):
             if data[p] != 0.0:
+                j = indices[p]
+                i = position[j % b]
                 v = data[p] / largest[r]
-                q = slot[r]
-                VT[i - comp_s[comp[r]], q] = v
-                csr_indices[cursor[q]] = new_col
-                csr_data[cursor[q]] = v
-                cursor[q] += 1
+                VT[i - base, q] = v
+                csr_indices[cursor] = (j // b) * b + i
+                csr_data[cursor] = v
+                cursor += 1
     for t in range(bound_cols.shape[0]):
         r = n_rows + t
         j = bound_cols[t]
         i = position[j % b]
         q = slot[r]
         VT[i - comp_s[comp[r]], q] = bound_vals[t]
-        csr_indices[cursor[q]] = (j // b) * b + i
-        csr_data[cursor[q]] = bound_vals[t]
+        csr_indices[csr_indptr[q]] = (j // b) * b + i
+        csr_data[csr_indptr[q]] = bound_vals[t]
     return ptr, order, VT, csr_indptr, csr_indices, csr_data
 
 

@@ -29,7 +29,7 @@ class QpProblem:
         c: (n,) linear cost.
         A: (n_eq, n) equality matrix (CSC).
         b: (n_eq,) equality right-hand side.
-        G: (n_in, n) inequality matrix (CSC).
+        G: (n_in, n) inequality matrix (CSR from :class:`CwcProblem`; backends convert).
         h: (n_in,) inequality right-hand side.
         x_lb: (n,) lower bounds (``-inf`` for none).
         x_ub: (n,) upper bounds (``+inf`` for none).
@@ -155,7 +155,7 @@ def solve_with_piqp(problem: QpProblem, tolerance: float, max_iterations: int = 
     solver.settings.eps_rel = 1e-10
     solver.settings.max_iter = max_iterations
     solver.settings.kkt_solver = members[kkt_solver]
-    solver.setup(problem.P, problem.c, problem.A, problem.b, problem.G, None, problem.h,
+    solver.setup(problem.P, problem.c, problem.A, problem.b, problem.G.tocsc(), None, problem.h,
                  problem.x_lb, problem.x_ub)
     return solver, solver.solve()
 
