@@ -120,7 +120,8 @@ class KnotBandedQp:
         if np.any(P.row // b != P.col // b):
             raise KnotStructureError("the cost couples two knots.")
         # ---- components of a knot block: variables linked by a row of G or an entry of P
-        pairs = [np.stack([P.row % b, P.col % b], axis=1)]
+        codes = np.unique((P.row % b) * b + P.col % b)
+        pairs = [np.stack([codes // b, codes % b], axis=1)]
         for mask in np.unique(row_mask):
             members = np.array([i for i in range(b) if (int(mask) >> i) & 1])
             pairs.append(np.stack([np.full(len(members), members[0]), members], axis=1))
