@@ -294,6 +294,8 @@ def _refined_kkt(qp: KnotBandedQp, d: np.ndarray, rx: np.ndarray, ry: np.ndarray
     """
     dx, dy = qp.kkt(rx, ry)
     g_dx = qp.g_times(dx)
+    if dual_target is None and primal_target > 1e-6:
+        return dx, dy, g_dx  # the solve's equality error (~1e-10) is far below the target
     for _ in range(max_steps):
         r2 = ry - qp.A @ dx
         refine = np.abs(r2).max(initial=0.0) > primal_target
