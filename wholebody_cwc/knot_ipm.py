@@ -349,6 +349,7 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
     rg, scaled, d, correction, extra, ds, dz = (np.empty(m) for _ in range(7))
     rd = np.empty(qp.n)
     dual = np.inf
+    b_size = float(np.abs(b).max(initial=0.0))
     for iteration in range(max_iterations + 1):
         p_x = P @ x
         a_y = AT @ y
@@ -360,7 +361,7 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
         primal = max(float(np.abs(rp).max(initial=0.0)), worst)
         # as PIQP (eps_rel = 1e-10): absolute tolerance plus a relative part
         primal_scale = 1.0 + 1e-10 / tolerance * max(
-            size, float(np.abs(a_x).max(initial=0.0)), float(np.abs(b).max(initial=0.0))
+            size, float(np.abs(a_x).max(initial=0.0)), b_size
         )
         gap_limit = gap_tolerance * max(1.0, abs(objective))
         # the dual residual (one product with G^T) only once the other two are within 1000x:
@@ -394,8 +395,7 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
         if near or dual < 1e3 * tolerance:
             rx = -rd - GT(correction)
         else:
-            rx = -(p_x + c + a_y) - GT(z + correction)
-            rx[qp.fixed] = 0.0
+            rx = -(p_x + c + a_y) - GT(z + correction)  # pinned entries: ignored by kkt()
         dx, dy, g_dx = _refined_kkt(qp, d, rx, -rp, primal_target, None)
         step, gap = kernels.affine_step(s, z, rg, d, g_dx, correction, delta_in, ds, dz)
         sigma = (gap / m / mu) ** 3
