@@ -317,7 +317,11 @@ class CwcProblem:
         for key in keys:
             a = self.cones[int(key[0])].facets
             # ā = -a / sqrt(a^T T Q^-1 T^T a), with T^T a = [a_f + a_τ × p ; a_τ] (eq. 6)
-            transformed = np.hstack([a[:, :3] + np.cross(a[:, 3:], key[1:]), a[:, 3:]])
+            t, p_w = a[:, 3:], key[1:]  # a_τ × p, written out (np.cross is slow on small arrays)
+            cross = np.column_stack([t[:, 1] * p_w[2] - t[:, 2] * p_w[1],
+                                     t[:, 2] * p_w[0] - t[:, 0] * p_w[2],
+                                     t[:, 0] * p_w[1] - t[:, 1] * p_w[0]])
+            transformed = np.hstack([a[:, :3] + cross, t])
             scale = np.sqrt(((transformed @ q_inverse) * transformed).sum(axis=1))
             blocks.append(-a / scale[:, None])
         sizes = np.array([len(block) for block in blocks])
@@ -512,40 +516,35 @@ class CwcProblem:
         halves = np.array([region.box_half_sizes for region in self.regions])[phase]
         aux = PAPER_VARIABLES_PER_KNOT
         knots = np.arange(n)
-        rows, cols, vals = [], [], []
-        row = 0
+        cols, vals = [], []  # entries row by row
         # 12 rows a knot: ±(ṙ_{d+2} - σ ṙ_{d+1}) - u[d, σ] <= 0
         for d in range(3):
             for k, sigma in enumerate((1.0, -1.0)):
                 for sign in (1.0, -1.0):
-                    r_index = row + knots * 20
-                    rows += [r_index] * 3
                     cols += [
                         self.index(RD, knots) + (d + 2) % 3,
                         self.index(RD, knots) + (d + 1) % 3,
                         self.index(aux + 2 * d + k, knots),
                     ]
                     vals += [np.full(n, sign), np.full(n, -sign * sigma), np.full(n, -1.0)]
-                    row += 1
         # 8 rows a knot
         for alpha in SIGNS:
-            r_index = row + knots * 20
             coefficient = self.mass * np.cross(centers, alpha)  # (N, 3) on ṙ
             for axis in range(3):
-                rows += [r_index, r_index]
                 cols += [self.index(K, knots) + axis, self.index(RD, knots) + axis]
                 vals += [np.full(n, alpha[axis]), coefficient[:, axis]]
             for d in range(3):
                 sigma = alpha[(d + 1) % 3] * alpha[(d + 2) % 3]
-                rows.append(r_index)
                 cols.append(self.index(aux + 2 * d + (0 if sigma > 0 else 1), knots))
                 vals.append(self.mass * halves[:, d])
-            rows.append(r_index)
             cols.append(self.index(S, knots))
             vals.append(np.full(n, -1.0))
-            row += 1
+        # the entries were listed row by row (3 a row, then 10 a row), the same for every knot:
+        # CSR directly, knot-major
+        counts = np.tile([3] * 12 + [10] * 8, n)
         matrix = sp.csr_matrix(
-            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+            (np.stack(vals, axis=1).ravel(), np.stack(cols, axis=1).ravel(),
+             np.concatenate([[0], np.cumsum(counts)])),
             (20 * n, self.n_variables),
         )
         return matrix, np.zeros(20 * n)
