@@ -6,7 +6,7 @@ of ``b`` a knot, every inequality row (eqs. 10, 14, 18) touches one knot, every 
 separable by knot. General sparse solvers (PIQP, Clarabel) factor its KKT system with a generic
 sparse LDL^T; this one uses the structure:
 
-1. **Condensing.** With ``D = Z S^-1``, the Hessian ``H = P + G^T D G`` is block-diagonal, one
+1. **Condensing.** With ``D = Z (S + δ_in Z)^-1`` (proximal, as PIQP), the Hessian ``H = P + G^T D G`` is block-diagonal, one
    ``b x b`` block a knot, and each block splits into independent *components* (for the box
    reduction: ``(ε, r_x, r_y, r̈, k̇_O)`` from the margin rows, ``r_z`` from the region rows,
    ``(s, u, ṙ, k_O)`` from the momentum rows). Each component is factored (Cholesky) with its
@@ -18,10 +18,12 @@ sparse LDL^T; this one uses the structure:
    (variable bounds are rows of G; rows of G scaled to unit max-norm). Pinned variables
    (boundary conditions) are eliminated: their step is zero.
 
-The per-knot work is compiled with numba (:mod:`wholebody_cwc.knot_ipm_kernels`, cached on disk;
-the first call of a new installation compiles for ~10 s). A QP without this structure, or one the
-method does not solve within its iteration limit, is handed to PIQP (``raw_status`` says so), so
-infeasible schedules keep PIQP's infeasibility certificate and the planner's diagnosis.
+The per-knot work is compiled with numba (:mod:`wholebody_cwc.knot_ipm_kernels`, cached on disk:
+~6 s once per installation, then ~0.5 s a process in :func:`warm_up`). A QP without this
+structure, or one the method does not solve within its iteration limit, is handed to PIQP
+(``raw_status`` says so), so infeasible schedules keep PIQP's infeasibility certificate and the
+planner's diagnosis. Measurements and design notes: docs/knot_ipm.md. Units: those of the QP
+(the planner's SI units); the residual tolerances apply in them.
 """
 
 from __future__ import annotations
