@@ -6,11 +6,11 @@ of ``b`` a knot, every inequality row (eqs. 10, 14, 18) touches one knot, every 
 separable by knot. General sparse solvers (PIQP, Clarabel) factor its KKT system with a generic
 sparse LDL^T; this one uses the structure:
 
-1. **Condensing.** With ``D = Z (S + δ_in Z)^-1`` (proximal, as PIQP), the Hessian ``H = P + G^T D G`` is block-diagonal, one
-   ``b x b`` block a knot, and each block splits into independent *components* (for the box
-   reduction: ``(ε, r_x, r_y, r̈, k̇_O)`` from the margin rows, ``r_z`` from the region rows,
-   ``(s, u, ṙ, k_O)`` from the momentum rows). Each component is factored (Cholesky) with its
-   *link* variables (those in eq. 11) last.
+1. **Condensing.** With ``D = Z (S + δ_in Z)^-1`` (proximal, as PIQP), the Hessian
+   ``H = P + G^T D G`` is block-diagonal, one ``b x b`` block a knot, and each block splits into
+   independent *components* (for the box reduction: ``(ε, r_x, r_y, r̈, k̇_O)`` from the margin
+   rows, ``r_z`` from the region rows, ``(s, u, ṙ, k_O)`` from the momentum rows). Each
+   component is factored (Cholesky) with its *link* variables (those in eq. 11) last.
 2. **Schur complement on eq. 11.** Only ``M = (H^-1)_LL`` on the 15 link variables of a knot
    enters ``S = A H^-1 A^T``, which is block-tridiagonal with 9 x 9 blocks (one per interval):
    a block Cholesky over the horizon, linear in the number of knots.
