@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import TIMING  # the shared walk fixture's timing
 from scipy.optimize import nnls
 
 from wholebody_cwc import (
@@ -22,29 +23,6 @@ from wholebody_cwc import (
 )
 from wholebody_cwc.scenarios import flat_walk_footsteps, get_scenario
 from wholebody_cwc.spatial import rotation_about_axis
-
-TIMING = GaitTiming(
-    dt=0.05,
-    initial_double_support=0.6,
-    single_support=0.5,
-    double_support=0.2,
-    final_double_support=0.6,
-)
-
-
-@pytest.fixture(scope="module")
-def walk(talos):
-    left, right, steps = flat_walk_footsteps(talos, 3, 0.2)
-    schedule = ContactSchedule.from_footsteps(left, right, steps, TIMING)
-    planner = CwcPlanner(
-        schedule,
-        talos.mass,
-        "talos",
-        nominal_com_height=talos.nominal_com_height,
-        regions="paper-box",
-    )
-    boundary = BoundaryConditions(initial_com=talos.nominal_com)
-    return planner, boundary
 
 
 @pytest.fixture(scope="module")

@@ -6,43 +6,17 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_cwc_planner import tilted_schedule
 
-from wholebody_cwc import (
-    BoundaryConditions,
-    ContactSchedule,
-    CwcPlanner,
-    GaitTiming,
-    PlanningError,
-    SolverError,
-)
+from wholebody_cwc import BoundaryConditions, CwcPlanner, CwcWeights, PlanningError, SolverError
 from wholebody_cwc.knot_ipm import KnotBandedQp, KnotIpmBackend, KnotStructureError
 from wholebody_cwc.qp_solvers import ClarabelBackend, PiqpBackend, QpProblem
-from wholebody_cwc.scenarios import flat_walk_footsteps
-
-TIMING = GaitTiming(
-    dt=0.05,
-    initial_double_support=0.6,
-    single_support=0.5,
-    double_support=0.2,
-    final_double_support=0.6,
-)
-
-
-@pytest.fixture(scope="module")
-def walk(talos):
-    left, right, steps = flat_walk_footsteps(talos, 3, 0.2)
-    schedule = ContactSchedule.from_footsteps(left, right, steps, TIMING)
-    planner = CwcPlanner(
-        schedule, talos.mass, "talos", nominal_com_height=talos.nominal_com_height,
-        regions="paper-box",
-    )
-    return planner, BoundaryConditions(initial_com=talos.nominal_com)
 
 
 def test_structured_kkt_solve_equals_a_sparse_direct_solve(walk):
     """Schur complement on eq. 11 + per-knot Cholesky == scipy's LU of the assembled system."""
     planner, boundary = walk
-    qp = planner.problem(boundary, planner_weights()).qp()
+    qp = planner.problem(boundary, CwcWeights()).qp()
     structure = KnotBandedQp(qp)
     rng = np.random.default_rng(0)
     d = rng.uniform(0.1, 10.0, structure.m)
@@ -64,12 +38,6 @@ def test_structured_kkt_solve_equals_a_sparse_direct_solve(walk):
     expected = spla.spsolve(K, rhs)
     np.testing.assert_allclose(dx, expected[: structure.n], rtol=1e-7, atol=1e-9)
     np.testing.assert_allclose(dy, expected[structure.n :], rtol=1e-7, atol=1e-9)
-
-
-def planner_weights():
-    from wholebody_cwc import CwcWeights
-
-    return CwcWeights()
 
 
 @pytest.mark.parametrize("relax", [False, True])
@@ -95,7 +63,7 @@ def test_integration_residuals_margins_and_momentum_bound_hold(walk):
 
 def test_qp_without_the_structure_goes_to_piqp(walk):
     planner, boundary = walk
-    qp = planner.problem(boundary, planner_weights()).qp()
+    qp = planner.problem(boundary, CwcWeights()).qp()
     n = qp.n_variables
     b = qp.knot_block
     # one extra equality coupling knot 0 and knot 2: not knot-banded
@@ -115,8 +83,6 @@ def test_qp_without_the_structure_goes_to_piqp(walk):
 
 def test_infeasible_schedule_still_names_the_phase(talos):
     """Unsolved by the interior point, the QP goes to PIQP, whose certificate feeds diagnosis."""
-    from test_cwc_planner import tilted_schedule
-
     schedule = tilted_schedule(talos, mu=0.05)
     planner = CwcPlanner(
         schedule, talos.mass, nominal_com_height=talos.nominal_com_height, regions="paper-box"

@@ -516,8 +516,9 @@ class CwcPlanner:
         # badly scaled (PIQP with its sparse_ldlt KKT needed > 500 iterations on Talos's tilted
         # course with derived regions; sparse_ldlt_cond, the default, 62; Clarabel 64)
         names = [backend.name, "clarabel"] + ([] if self.is_ellipsoidal else ["piqp"])
+        names = [n for n in dict.fromkeys(names) if n != backend.fallback]  # already ran inside
         tried = []
-        for name in dict.fromkeys(names):
+        for name in names:
             candidate = backend if name == backend.name else get_backend(name)
             solution = candidate.solve(problem.qp())
             tried.append(f"{name}: {solution.raw_status}")

@@ -45,6 +45,27 @@ PAPER_VARIABLES_PER_KNOT = 17
 SIGNS = np.array([[a, b, c] for a in (1, -1) for b in (1, -1) for c in (1, -1)], dtype=float)
 
 
+def _stacked_rows(counts: np.ndarray, group: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows of every knot taken from per-group blocks of rows stacked in group order.
+
+    Knot i gets the ``counts[group[i]]`` rows of its group ``group[i]`` (e.g. a phase's facets).
+    Returns ``(knot of every row, index of every row in the stack)``, knot-major.
+    """
+    per_knot = counts[group]
+    knots = np.repeat(np.arange(len(group)), per_knot)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    local = np.arange(len(knots)) - np.repeat(np.cumsum(per_knot) - per_knot, per_knot)
+    return knots, starts[group[knots]] + local
+
+
+def _fixed_width_csr(col: np.ndarray, val: np.ndarray, n_columns: int) -> sp.csr_matrix:
+    """CSR matrix whose row i has the entries ``val[i]`` at columns ``col[i]`` (no sorting)."""
+    n_rows, width = col.shape
+    return sp.csr_matrix(
+        (val.ravel(), col.ravel(), width * np.arange(n_rows + 1)), (n_rows, n_columns)
+    )
+
+
 @dataclass(frozen=True)
 class BoundaryConditions:
     """Initial and final conditions of the plan (SI units, world frame).
@@ -306,8 +327,6 @@ class CwcProblem:
         once for every distinct (phase, p_w), then gathered row by row.
         """
         phase = self.schedule.phase_of_knot
-        facet_counts = np.array([cone.n_facets for cone in self.cones])
-        knots = np.repeat(np.arange(self.n_knots), facet_counts[phase])
         keys, group = np.unique(
             np.column_stack([phase, self.disturbance_points]), axis=0, return_inverse=True
         )
@@ -324,11 +343,8 @@ class CwcProblem:
             transformed = np.hstack([a[:, :3] + cross, t])
             scale = np.sqrt(((transformed @ q_inverse) * transformed).sum(axis=1))
             blocks.append(-a / scale[:, None])
-        sizes = np.array([len(block) for block in blocks])
-        offsets = np.concatenate([[0], np.cumsum(sizes)])
-        counts = facet_counts[phase]  # rows of every knot, knot-major
-        local = np.arange(len(knots)) - np.repeat(np.cumsum(counts) - counts, counts)
-        return knots, np.vstack(blocks)[offsets[group[knots]] + local]
+        knots, picked = _stacked_rows(np.array([len(block) for block in blocks]), group)
+        return knots, np.vstack(blocks)[picked]
 
     def _margin_rows(self):
         """Eq. 10: ``ε - ā_f.(m r̈) - ā_τ.(k̇_O + (m g) × ... r) <= -m ā_f.g`` per facet."""
@@ -350,11 +366,7 @@ class CwcProblem:
         vals.append(r_coefficient)
         col = np.hstack(cols)
         val = np.hstack(vals)
-        # every row has the same number of entries: CSR directly, no sort
-        matrix = sp.csr_matrix(
-            (val.ravel(), col.ravel(), col.shape[1] * np.arange(n_rows + 1)),
-            (n_rows, self.n_variables),
-        )
+        matrix = _fixed_width_csr(col, val, self.n_variables)
         rhs = -m * abar[:, :3] @ self.gravity
         return matrix, rhs
 
@@ -450,25 +462,16 @@ class CwcProblem:
         """Eq. 14: ``A_r r[i] <= b_r`` for the region of every knot's phase."""
         phase = self.schedule.phase_of_knot
         counts = np.array([len(region.b) for region in self.regions])
-        knots = np.repeat(np.arange(self.n_knots), counts[phase])
+        knots, picked = _stacked_rows(counts, phase)
         a_all = np.vstack([region.A for region in self.regions])
         b_all = np.concatenate([region.b for region in self.regions])
-        offsets = np.concatenate([[0], np.cumsum(counts)])
-        local = np.arange(len(knots)) - np.repeat(
-            np.concatenate([[0], np.cumsum(counts[phase])[:-1]]), counts[phase]
-        )
-        picked = offsets[phase[knots]] + local
         a, b = a_all[picked], b_all[picked]
-        n_rows = len(knots)
         col = self.index(R, knots)[:, None] + np.arange(3)
         val = a
         if self.relax:  # A r - σ_r ||A_row|| <= b
             col = np.hstack([col, self.index(self._region_slack, knots)[:, None]])
             val = np.hstack([val, -np.linalg.norm(a, axis=1, keepdims=True)])
-        matrix = sp.csr_matrix(  # the same number of entries in every row: CSR directly
-            (val.ravel(), col.ravel(), col.shape[1] * np.arange(n_rows + 1)),
-            (n_rows, self.n_variables),
-        )
+        matrix = _fixed_width_csr(col, val, self.n_variables)
         self._region_knots = knots
         return matrix, b
 
@@ -476,14 +479,9 @@ class CwcProblem:
         """Eq. 18 literally: ``α.k_O - m α.(v_j × ṙ) - s <= 0`` for 8 α and every vertex v_j."""
         phase = self.schedule.phase_of_knot
         counts = np.array([len(region.vertices) for region in self.regions]) * len(SIGNS)
-        knots = np.repeat(np.arange(self.n_knots), counts[phase])
+        knots, picked = _stacked_rows(counts, phase)
         per_phase = [np.repeat(region.vertices, len(SIGNS), axis=0) for region in self.regions]
         signs_phase = [np.tile(SIGNS, (len(region.vertices), 1)) for region in self.regions]
-        offsets = np.concatenate([[0], np.cumsum(counts)])
-        local = np.arange(len(knots)) - np.repeat(
-            np.concatenate([[0], np.cumsum(counts[phase])[:-1]]), counts[phase]
-        )
-        picked = offsets[phase[knots]] + local
         vertex = np.vstack(per_phase)[picked]
         alpha = np.vstack(signs_phase)[picked]
         # α.(v × ṙ) = ṙ.(α × v), so the ṙ coefficient of -m α.(v × ṙ) is m (v × α)
@@ -495,11 +493,7 @@ class CwcProblem:
             ]
         )
         val = np.hstack([alpha, self.mass * np.cross(vertex, alpha), -np.ones((len(knots), 1))])
-        matrix = sp.csc_matrix(
-            (val.ravel(), (np.repeat(np.arange(len(knots)), 7), col.ravel())),
-            (len(knots), self.n_variables),
-        )
-        return matrix, np.zeros(len(knots))
+        return _fixed_width_csr(col, val, self.n_variables), np.zeros(len(knots))
 
     def _momentum_rows_box(self):
         """Eq. 18 reduced exactly for an axis-aligned box (centre c, half sizes h).

@@ -35,8 +35,9 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from . import knot_ipm_kernels as kernels
 from .exceptions import SolverError
-from .qp_solvers import QpBackend, QpProblem, QpSolution
+from .qp_solvers import QpBackend, QpProblem, QpSolution, finite_bound_entries, get_backend
 
 
 class KnotStructureError(SolverError):
@@ -100,16 +101,11 @@ class KnotBandedQp:
         pad = np.ones((N - 1, nE), dtype=np.bool_)
         pad[link, slot] = False
         # ---- inequalities: rows of G and one row a finite bound, each touching one knot
-        from . import knot_ipm_kernels as kernels
-
         if b > 63:
             raise KnotStructureError(f"knot blocks of {b} variables (at most 63 supported).")
         G = problem.G.tocsr()
-        lower = np.flatnonzero(np.isfinite(problem.x_lb))
-        upper = np.flatnonzero(np.isfinite(problem.x_ub))
-        bound_cols = np.concatenate([lower, upper]).astype(np.int64)
-        bound_vals = np.concatenate([-np.ones(len(lower)), np.ones(len(upper))])
-        h = np.concatenate([problem.h, -problem.x_lb[lower], problem.x_ub[upper]])
+        bound_cols, bound_vals, bound_rhs = finite_bound_entries(problem)
+        h = np.concatenate([problem.h, bound_rhs])
         row_knot, row_norm, row_mask, ok = kernels.row_structure(
             G.indptr, G.indices, G.data, G.shape[0], bound_cols, b,
         )
@@ -145,7 +141,6 @@ class KnotBandedQp:
         perm = np.array(perm)
         position = np.empty(b, dtype=int)
         position[perm] = np.arange(b)
-        self.perm, self.position = perm, position
         as_int = lambda v: np.asarray(v, dtype=np.int64)  # noqa: E731
         self.comp_s, self.comp_m, self.comp_e, self.comp_l = map(
             as_int, (comp_s, comp_m, comp_e, comp_l)
@@ -239,14 +234,6 @@ class KnotBandedQp:
         self.C = np.zeros((N - 1, nE, nE))
         self.nE, self.nL, self.m = nE, nL, m
 
-    def g_times(self, x: np.ndarray) -> np.ndarray:
-        """``G x`` (rows in layout order, unit max-norm; ``x`` in the permuted order)."""
-        return self.G @ x
-
-    def gt_times(self, w: np.ndarray) -> np.ndarray:
-        """``G^T w`` in the permuted variable order."""
-        return self.GT @ w
-
     def original(self, x: np.ndarray) -> np.ndarray:
         """A vector in the problem's own variable order."""
         return x[self.new_col]
@@ -257,8 +244,6 @@ class KnotBandedQp:
         Returns ``ρ max|(H^-1)_LL|``: at most 1 in exact arithmetic, larger (or inf) when rounding
         spoiled the factors.
         """
-        from . import knot_ipm_kernels as kernels
-
         kernels.condense(
             self.H, self.p_knot, self.p_i, self.p_j, self.p_val, rho, d, self.comp_s,
             self.comp_n, self.ptr, self.VT, self.W, self.fixed_knot, self.fixed_idx,
@@ -270,8 +255,6 @@ class KnotBandedQp:
 
     def kkt(self, rx: np.ndarray, ry: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Solve the factored KKT system for right-hand sides ``rx`` (n,) and ``ry``."""
-        from . import knot_ipm_kernels as kernels
-
         dx = np.empty(self.n)
         dy = np.empty(ry.shape[0])
         kernels.kkt_solve(
@@ -295,14 +278,14 @@ def _refined_kkt(qp: KnotBandedQp, d: np.ndarray, rx: np.ndarray, ry: np.ndarray
         ``(dx, dy, G dx)``.
     """
     dx, dy = qp.kkt(rx, ry)
-    g_dx = qp.g_times(dx)
+    g_dx = qp.G @ dx
     if dual_target is None and primal_target > 1e-6:
         return dx, dy, g_dx  # the solve's equality error (~1e-10) is far below the target
     for _ in range(max_steps):
         r2 = ry - qp.A @ dx
         refine = np.abs(r2).max(initial=0.0) > primal_target
         if dual_target is not None or refine:
-            r1 = rx - (qp.P @ dx + qp.gt_times(d * g_dx) + qp.AT @ dy)
+            r1 = rx - (qp.P @ dx + qp.GT @ (d * g_dx) + qp.AT @ dy)
             r1[qp.fixed] = 0.0
             refine = refine or np.abs(r1).max() > dual_target
         if not refine:
@@ -310,7 +293,7 @@ def _refined_kkt(qp: KnotBandedQp, d: np.ndarray, rx: np.ndarray, ry: np.ndarray
         ex, ey = qp.kkt(r1, r2)
         dx += ex
         dy += ey
-        g_dx = qp.g_times(dx)
+        g_dx = qp.G @ dx
     return dx, dy, g_dx
 
 
@@ -327,10 +310,8 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
         ``(x in the problem's order or None, status, iterations)`` with status ``"solved"``,
         ``"max_iterations"`` or ``"failed"`` (non-finite iterate).
     """
-    from . import knot_ipm_kernels as kernels
-
     h, A, AT, b, P, c = qp.h, qp.A, qp.AT, qp.bvec, qp.P, qp.c
-    G, GT = qp.g_times, qp.gt_times
+    G, GT = qp.G, qp.GT
     m = qp.m
     rho, delta, delta_in, floor = 1e-9, 1e-12, 1e-12, 1e-15
     x = np.zeros(qp.n)
@@ -338,10 +319,10 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
     y = np.zeros(A.shape[0])
     # initial point: argmin ½ x'Px + c'x + ½ |G x - h|² s.t. A x = b, slacks shifted positive
     qp.factor(np.ones(m), rho, delta, floor)
-    dx, dy = qp.kkt(-(P @ x + c + GT(G(x) - h)), -(A @ x - b))
+    dx, dy = qp.kkt(-(P @ x + c + GT @ (G @ x - h)), -(A @ x - b))
     x += dx
     y += dy
-    g_x = G(x)
+    g_x = G @ x
     s = h - g_x
     z = -s
     s = s + max(-1.5 * s.min(), 0.0) + 1e-6
@@ -369,8 +350,9 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
         # the dual residual (one product with G^T) only once the other two are within 1000x:
         # before, the predictor's right-hand side needs only G^T (z + correction)
         near = primal <= 1e3 * tolerance * primal_scale and sz <= 1e3 * gap_limit
-        if near or dual < 1e3 * tolerance:
-            dual, largest = kernels.dual_terms(p_x, c, a_y, GT(z), qp.fixed, rd)
+        exact_dual = near or dual < 1e3 * tolerance
+        if exact_dual:
+            dual, largest = kernels.dual_terms(p_x, c, a_y, GT @ z, qp.fixed, rd)
             dual_scale = 1.0 + 1e-10 / tolerance * largest  # as PIQP: tolerance + relative part
         if verbose:
             print(f"{iteration:3d}  obj {objective: .9e}  primal {primal:.1e}  dual {dual:.1e}  "
@@ -394,15 +376,15 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
         late = near and dual < 10.0 * tolerance * dual_scale
         dual_target = 0.5 * max(tolerance * dual_scale, dual) if late else None
         # predictor (affine scaling, rc = s z), then Mehrotra's corrector (rc = s z + ds dz - σμ)
-        if near or dual < 1e3 * tolerance:
-            rx = -rd - GT(correction)
+        if exact_dual:
+            rx = -rd - GT @ correction
         else:
-            rx = -(p_x + c + a_y) - GT(z + correction)  # pinned entries: ignored by kkt()
+            rx = -(p_x + c + a_y) - GT @ (z + correction)  # pinned entries: ignored by kkt()
         dx, dy, g_dx = _refined_kkt(qp, d, rx, -rp, primal_target, None)
         step, gap = kernels.affine_step(s, z, rg, d, g_dx, correction, delta_in, ds, dz)
         sigma = (gap / m / mu) ** 3
         kernels.centering(ds, dz, scaled, sigma * mu, correction, extra)
-        rx -= GT(extra)
+        rx -= GT @ extra
         dx, dy, g_dx = _refined_kkt(qp, d, rx, -rp, primal_target, dual_target)
         step = kernels.take_step(s, z, g_x, rg, d, g_dx, correction, delta_in, 0.99, ds, dz)
         x += step * dx
@@ -439,6 +421,7 @@ class KnotIpmBackend(QpBackend):
     """
 
     name = "knot-ipm"
+    fallback = "piqp"
 
     def __init__(self, tolerance: float = 1e-8, max_iterations: int = 80, verbose: bool = False,
                  gap_tolerance: float = 1e-7):
@@ -449,8 +432,6 @@ class KnotIpmBackend(QpBackend):
 
     def solve(self, problem: QpProblem, initial_guess: np.ndarray | None = None) -> QpSolution:
         """Solve; a non-knot-banded or unsolved QP goes to PIQP (``raw_status`` says why)."""
-        from .qp_solvers import PiqpBackend
-
         start = time.perf_counter()
         try:
             structure = KnotBandedQp(problem)
@@ -465,8 +446,10 @@ class KnotIpmBackend(QpBackend):
                 return QpSolution(x, "solved", "knot-ipm: solved", iterations,
                                   time.perf_counter() - start, self.name)
             reason = f"knot-ipm: {status} after {iterations} iterations"
-        fallback = PiqpBackend(self.tolerance, 500, self.verbose).solve(problem, initial_guess)
+        other = get_backend(
+            self.fallback, tolerance=self.tolerance, max_iterations=500, verbose=self.verbose
+        ).solve(problem, initial_guess)
         return QpSolution(
-            fallback.x, fallback.status, f"{reason}; piqp: {fallback.raw_status}",
-            iterations + fallback.iterations, time.perf_counter() - start, self.name,
+            other.x, other.status, f"{reason}; {self.fallback}: {other.raw_status}",
+            iterations + other.iterations, time.perf_counter() - start, self.name,
         )

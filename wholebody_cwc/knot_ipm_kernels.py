@@ -268,18 +268,6 @@ def _block_solve(H, comp_s, comp_m, comp_e, v, from_link):
 
 
 @nb.njit(**_JIT)
-def step_length(s, ds, z, dz):
-    """Largest step in (0, 1] keeping ``s + step ds >= 0`` and ``z + step dz >= 0``."""
-    step = 1.0
-    for i in range(s.shape[0]):
-        if ds[i] < 0.0:
-            step = min(step, -s[i] / ds[i])
-        if dz[i] < 0.0:
-            step = min(step, -z[i] / dz[i])
-    return step
-
-
-@nb.njit(**_JIT)
 def kkt_solve(H, comp_s, comp_m, comp_e, link_pos, em_idx, em_val, ep_idx, ep_val, Sd, C, fixed,
               rx_in, ry, dx_out, dy):
     """Solve ``[H A^T; A -δI] [dx; dy] = [rx; ry]`` with the factors of :func:`factor`.
@@ -468,10 +456,10 @@ def inequality_terms(s, z, g_x, h, row_norm, delta_in, rg, scaled, d, correction
 
 
 @nb.njit(**_JIT)
-def affine_step(s, z, rg, d, g_dx, correction, delta_in, ds, dz):
-    """Predictor direction ``dz = d G dx + correction``, ``ds = -rg - G dx + δ_in dz``.
+def _directions(s, z, rg, d, g_dx, correction, delta_in, ds, dz):
+    """``dz = d G dx + correction``, ``ds = -rg - G dx + δ_in dz``.
 
-    Returns ``(step to the boundary, complementarity after that step)``.
+    Returns the step to the boundary of ``s, z >= 0`` (at most 1).
     """
     step = 1.0
     for i in range(s.shape[0]):
@@ -483,6 +471,16 @@ def affine_step(s, z, rg, d, g_dx, correction, delta_in, ds, dz):
             step = min(step, -s[i] / si)
         if zi < 0.0:
             step = min(step, -z[i] / zi)
+    return step
+
+
+@nb.njit(**_JIT)
+def affine_step(s, z, rg, d, g_dx, correction, delta_in, ds, dz):
+    """Predictor direction (:func:`_directions`).
+
+    Returns ``(step to the boundary, complementarity after that step)``.
+    """
+    step = _directions(s, z, rg, d, g_dx, correction, delta_in, ds, dz)
     gap = 0.0
     for i in range(s.shape[0]):
         gap += (s[i] + step * ds[i]) * (z[i] + step * dz[i])
@@ -501,17 +499,7 @@ def centering(ds, dz, scaled, sigma_mu, correction, extra):
 @nb.njit(**_JIT)
 def take_step(s, z, g_x, rg, d, g_dx, correction, delta_in, fraction, ds, dz):
     """Corrector direction, step ``fraction`` of the way to the boundary, update s, z, G x."""
-    step = 1.0
-    for i in range(s.shape[0]):
-        zi = d[i] * g_dx[i] + correction[i]
-        si = -rg[i] - g_dx[i] + delta_in * zi
-        dz[i] = zi
-        ds[i] = si
-        if si < 0.0:
-            step = min(step, -s[i] / si)
-        if zi < 0.0:
-            step = min(step, -z[i] / zi)
-    step = min(1.0, fraction * step)
+    step = min(1.0, fraction * _directions(s, z, rg, d, g_dx, correction, delta_in, ds, dz))
     for i in range(s.shape[0]):
         s[i] += step * ds[i]
         z[i] += step * dz[i]

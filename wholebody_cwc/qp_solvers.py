@@ -104,6 +104,8 @@ class QpBackend(ABC):
 
     name: str = ""
     supports_soc: bool = False
+    #: Backend this one hands the QPs it does not solve to (its result is then that one's).
+    fallback: str | None = None
 
     def __init__(self, tolerance: float = 1e-8, max_iterations: int = 500, verbose: bool = False):
         """Configure the backend's absolute tolerance, iteration limit and verbosity."""
@@ -116,18 +118,27 @@ class QpBackend(ABC):
         """Solve ``problem`` (optionally warm-started)."""
 
 
-def _finite_bounds(problem: QpProblem) -> tuple[sp.csc_matrix, np.ndarray]:
-    """Finite variable bounds as rows ``E x <= f`` (for backends without native bounds)."""
-    n = problem.n_variables
+def finite_bound_entries(problem: QpProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Finite variable bounds as one-entry rows ``sign x[col] <= rhs``: ``(col, sign, rhs)``.
+
+    Lower bounds first (``-x <= -x_lb``), then upper bounds (``x <= x_ub``).
+    """
     lower = np.flatnonzero(np.isfinite(problem.x_lb))
     upper = np.flatnonzero(np.isfinite(problem.x_ub))
-    rows = sp.vstack(
-        [
-            sp.csc_matrix((-np.ones(len(lower)), (np.arange(len(lower)), lower)), (len(lower), n)),
-            sp.csc_matrix((np.ones(len(upper)), (np.arange(len(upper)), upper)), (len(upper), n)),
-        ]
-    ).tocsc()
-    return rows, np.concatenate([-problem.x_lb[lower], problem.x_ub[upper]])
+    return (
+        np.concatenate([lower, upper]).astype(np.int64),
+        np.concatenate([-np.ones(len(lower)), np.ones(len(upper))]),
+        np.concatenate([-problem.x_lb[lower], problem.x_ub[upper]]),
+    )
+
+
+def _finite_bounds(problem: QpProblem) -> tuple[sp.csc_matrix, np.ndarray]:
+    """Finite variable bounds as rows ``E x <= f`` (for backends without native bounds)."""
+    cols, signs, rhs = finite_bound_entries(problem)
+    rows = sp.csc_matrix(
+        (signs, (np.arange(len(cols)), cols)), (len(cols), problem.n_variables)
+    )
+    return rows, rhs
 
 
 #: PIQP's KKT back-end used by default (see :class:`PiqpBackend`).
