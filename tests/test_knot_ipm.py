@@ -10,7 +10,12 @@ from test_cwc_planner import tilted_schedule
 
 from wholebody_cwc import BoundaryConditions, CwcPlanner, CwcWeights, PlanningError, SolverError
 from wholebody_cwc.knot_ipm import KnotBandedQp, KnotIpmBackend, KnotStructureError
-from wholebody_cwc.qp_solvers import ClarabelBackend, PiqpBackend, QpProblem
+from wholebody_cwc.qp_solvers import (
+    ClarabelBackend,
+    PiqpBackend,
+    QpProblem,
+    finite_bound_entries,
+)
 
 
 def test_structured_kkt_solve_equals_a_sparse_direct_solve(walk):
@@ -26,7 +31,8 @@ def test_structured_kkt_solve_equals_a_sparse_direct_solve(walk):
     ry = np.where(structure.pad.ravel(), 0.0, rng.standard_normal(structure.A.shape[0]))
     dx, dy = structure.kkt(rx, ry)
     # the same system assembled and solved directly (pinned variables: identity rows)
-    H = (structure.P + structure.GT @ sp.diags(d) @ structure.G + rho * sp.eye(structure.n)).tolil()
+    G = structure.matrix()
+    H = (structure.P + G.T @ sp.diags(d) @ G + rho * sp.eye(structure.n)).tolil()
     A = structure.A.tolil()
     for j in np.flatnonzero(structure.fixed):
         H[j, :] = 0.0
@@ -38,6 +44,25 @@ def test_structured_kkt_solve_equals_a_sparse_direct_solve(walk):
     expected = spla.spsolve(K, rhs)
     np.testing.assert_allclose(dx, expected[: structure.n], rtol=1e-7, atol=1e-9)
     np.testing.assert_allclose(dy, expected[structure.n :], rtol=1e-7, atol=1e-9)
+
+
+def test_row_templates_reproduce_the_inequality_rows(walk):
+    """Knots of a phase share one template: the products equal the problem's own rows."""
+    planner, boundary = walk
+    qp = planner.problem(boundary, CwcWeights()).qp()
+    structure = KnotBandedQp(qp)
+    assert len(structure.groups) <= 3 * len(planner.schedule.phases)  # one a component a phase
+    cols, vals, _ = finite_bound_entries(qp)
+    bounds = sp.csr_matrix((vals, (np.arange(len(cols)), cols)), (len(cols), qp.n_variables))
+    rows = sp.vstack([qp.G, bounds]).tocsr()[structure.row_order]
+    expected = sp.diags(1.0 / structure.row_norm) @ rows
+    x = np.random.default_rng(1).standard_normal(qp.n_variables)
+    z = np.random.default_rng(2).standard_normal(structure.m)
+    permuted = np.empty(qp.n_variables)
+    permuted[structure.new_col] = x
+    np.testing.assert_allclose(structure.g_times(permuted), expected @ x, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(structure.original(structure.gt_times(z)), expected.T @ z,
+                               rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("relax", [False, True])

@@ -39,6 +39,8 @@ from . import knot_ipm_kernels as kernels
 from .exceptions import SolverError
 from .qp_solvers import QpBackend, QpProblem, QpSolution, finite_bound_entries, get_backend
 
+CHUNK = 128  # knots factored at a time (cache-sized on long horizons)
+
 
 class KnotStructureError(SolverError):
     """The QP is not knot-banded (see :mod:`wholebody_cwc.knot_ipm`)."""
@@ -104,6 +106,7 @@ class KnotBandedQp:
         if b > 63:
             raise KnotStructureError(f"knot blocks of {b} variables (at most 63 supported).")
         G = problem.G.tocsr()
+        G.sum_duplicates()
         bound_cols, bound_vals, bound_rhs = finite_bound_entries(problem)
         h = np.concatenate([problem.h, bound_rhs])
         row_knot, row_norm, row_mask, ok = kernels.row_structure(
@@ -210,17 +213,21 @@ class KnotBandedQp:
         for comp in range(n_components):
             component_of[self.comp_s[comp] : self.comp_e[comp]] = comp
         sizes = self.comp_e - self.comp_s
-        self.ptr, order, self.VT, indptr, indices, data = kernels.row_layout(
+        ptr, order, VT = kernels.row_layout(
             G.indptr, G.indices, G.data, G.shape[0], bound_cols, bound_vals, b, N, row_knot,
             row_norm, as_int(position), component_of, self.comp_s, n_components, int(sizes.max()),
         )
+        self.comp_n = as_int(sizes)
+        # knots of a contact phase share their rows bit for bit: one template a group of knots
+        self.groups, self.V, self.OG, self.pair_i, self.pair_j, new_slot = kernels.templates(
+            ptr, VT, self.comp_n
+        )
+        nk, nq = self.groups[:, 2], self.groups[:, 8]
+        self.work = np.empty(int(np.max(nk * np.maximum(nq, sizes[self.groups[:, 0]]))))
+        order = order[np.argsort(new_slot)]
+        self.row_order = order  # row i of the solver is row order[i] of [G; bound rows]
         self.row_norm = row_norm[order]  # max |coefficient| of every row: residuals in QP units
         self.h = h[order] / self.row_norm
-        self.comp_n = as_int(sizes)
-        # scipy's matrix-vector products are ~2x faster than a numba loop here
-        self.G = sp.csr_matrix((data, indices, indptr), (m, n))
-        self.GT = self.G.T
-        self.W = np.zeros((int(sizes.max()) + 1, max(int(np.diff(self.ptr, axis=1).max()), 1)))
         # cost entries in blocks
         self.p_knot = as_int(col[P.row] // b)
         self.p_i = as_int(col[P.row] % b)
@@ -229,7 +236,8 @@ class KnotBandedQp:
         self.p_knot, self.p_i, self.p_j = (v[lower_tri] for v in (self.p_knot, self.p_i, self.p_j))
         self.p_val = P.data[lower_tri]
         self.H = np.zeros((b, b, N))  # knot index last: kernels vectorize over knots
-        self.M = np.zeros((nL, nL, N))
+        self.M = np.zeros((nL, nL, N))  # entries between components stay zero
+        self.chunk = CHUNK
         self.Sd = np.zeros((N - 1, nE, nE))
         self.C = np.zeros((N - 1, nE, nE))
         self.nE, self.nL, self.m = nE, nL, m
@@ -246,12 +254,42 @@ class KnotBandedQp:
         """
         kernels.condense(
             self.H, self.p_knot, self.p_i, self.p_j, self.p_val, rho, d, self.comp_s,
-            self.comp_n, self.ptr, self.VT, self.W, self.fixed_knot, self.fixed_idx,
+            self.comp_n, self.groups, self.OG, self.pair_i, self.pair_j, self.work,
+            self.fixed_knot, self.fixed_idx,
         )
         return kernels.factor(
-            self.H, self.comp_s, self.comp_m, self.comp_e, self.comp_l, self.M, self.em_idx,
-            self.em_val, self.ep_idx, self.ep_val, rho, delta, self.pad_t, self.Sd, self.C, floor,
+            self.H, self.comp_s, self.comp_m, self.comp_e, self.comp_l, self.M,
+            self.em_idx, self.em_val, self.ep_idx, self.ep_val, rho, delta, self.pad_t, self.Sd,
+            self.C, floor, self.chunk,
         )
+
+    def g_times(self, x: np.ndarray) -> np.ndarray:
+        """``G x`` (permuted variables, scaled rows) from the row templates."""
+        out = np.empty(self.m)
+        kernels.group_product(self.groups, self.V, self.comp_s, self.comp_n,
+                              x.reshape(self.N, self.b), self.work, out)
+        return out
+
+    def gt_times(self, z: np.ndarray) -> np.ndarray:
+        """``G^T z`` from the row templates."""
+        out = np.empty(self.n)
+        kernels.group_product_t(self.groups, self.V, self.comp_s, self.comp_n, z, self.work,
+                                out.reshape(self.N, self.b))
+        return out
+
+    def matrix(self) -> sp.csr_matrix:
+        """``G`` assembled (permuted variables, scaled rows): for tests and inspection."""
+        rows, cols, vals = [], [], []
+        for c, k0, nk, R, row0, v0 in self.groups[:, :6]:
+            nc, a = self.comp_n[c], self.comp_s[c]
+            T = self.V[v0 : v0 + R * nc].reshape(R, nc)
+            r, i = np.nonzero(T)
+            k = np.arange(nk)
+            rows.append((row0 + r * nk)[:, None] + k)
+            cols.append(((k0 + k) * self.b)[None, :] + (a + i)[:, None])
+            vals.append(np.repeat(T[r, i][:, None], nk, axis=1))
+        flat = [np.concatenate([v.ravel() for v in x]) for x in (vals, rows, cols)]
+        return sp.csr_matrix((flat[0], (flat[1], flat[2])), (self.m, self.n))
 
     def kkt(self, rx: np.ndarray, ry: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Solve the factored KKT system for right-hand sides ``rx`` (n,) and ``ry``."""
@@ -278,14 +316,14 @@ def _refined_kkt(qp: KnotBandedQp, d: np.ndarray, rx: np.ndarray, ry: np.ndarray
         ``(dx, dy, G dx)``.
     """
     dx, dy = qp.kkt(rx, ry)
-    g_dx = qp.G @ dx
+    g_dx = qp.g_times(dx)
     if dual_target is None and primal_target > 1e-6:
         return dx, dy, g_dx  # the solve's equality error (~1e-10) is far below the target
     for _ in range(max_steps):
         r2 = ry - qp.A @ dx
         refine = np.abs(r2).max(initial=0.0) > primal_target
         if dual_target is not None or refine:
-            r1 = rx - (qp.P @ dx + qp.GT @ (d * g_dx) + qp.AT @ dy)
+            r1 = rx - (qp.P @ dx + qp.gt_times(d * g_dx) + qp.AT @ dy)
             r1[qp.fixed] = 0.0
             refine = refine or np.abs(r1).max() > dual_target
         if not refine:
@@ -293,7 +331,7 @@ def _refined_kkt(qp: KnotBandedQp, d: np.ndarray, rx: np.ndarray, ry: np.ndarray
         ex, ey = qp.kkt(r1, r2)
         dx += ex
         dy += ey
-        g_dx = qp.G @ dx
+        g_dx = qp.g_times(dx)
     return dx, dy, g_dx
 
 
@@ -311,7 +349,7 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
         ``"max_iterations"`` or ``"failed"`` (non-finite iterate).
     """
     h, A, AT, b, P, c = qp.h, qp.A, qp.AT, qp.bvec, qp.P, qp.c
-    G, GT = qp.G, qp.GT
+    G, GT = qp.g_times, qp.gt_times
     m = qp.m
     rho, delta, delta_in, floor = 1e-9, 1e-12, 1e-12, 1e-15
     x = np.zeros(qp.n)
@@ -319,10 +357,10 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
     y = np.zeros(A.shape[0])
     # initial point: argmin ½ x'Px + c'x + ½ |G x - h|² s.t. A x = b, slacks shifted positive
     qp.factor(np.ones(m), rho, delta, floor)
-    dx, dy = qp.kkt(-(P @ x + c + GT @ (G @ x - h)), -(A @ x - b))
+    dx, dy = qp.kkt(-(P @ x + c + GT(G(x) - h)), -(A @ x - b))
     x += dx
     y += dy
-    g_x = G @ x
+    g_x = G(x)
     s = h - g_x
     z = -s
     s = s + max(-1.5 * s.min(), 0.0) + 1e-6
@@ -352,7 +390,7 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
         near = primal <= 1e3 * tolerance * primal_scale and sz <= 1e3 * gap_limit
         exact_dual = near or dual < 1e3 * tolerance
         if exact_dual:
-            dual, largest = kernels.dual_terms(p_x, c, a_y, GT @ z, qp.fixed, rd)
+            dual, largest = kernels.dual_terms(p_x, c, a_y, GT(z), qp.fixed, rd)
             dual_scale = 1.0 + 1e-10 / tolerance * largest  # as PIQP: tolerance + relative part
         if verbose:
             print(f"{iteration:3d}  obj {objective: .9e}  primal {primal:.1e}  dual {dual:.1e}  "
@@ -377,14 +415,14 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
         dual_target = 0.5 * max(tolerance * dual_scale, dual) if late else None
         # predictor (affine scaling, rc = s z), then Mehrotra's corrector (rc = s z + ds dz - σμ)
         if exact_dual:
-            rx = -rd - GT @ correction
+            rx = -rd - GT(correction)
         else:
-            rx = -(p_x + c + a_y) - GT @ (z + correction)  # pinned entries: ignored by kkt()
+            rx = -(p_x + c + a_y) - GT(z + correction)  # pinned entries: ignored by kkt()
         dx, dy, g_dx = _refined_kkt(qp, d, rx, -rp, primal_target, None)
         step, gap = kernels.affine_step(s, z, rg, d, g_dx, correction, delta_in, ds, dz)
         sigma = (gap / m / mu) ** 3
         kernels.centering(ds, dz, scaled, sigma * mu, correction, extra)
-        rx -= GT @ extra
+        rx -= GT(extra)
         dx, dy, g_dx = _refined_kkt(qp, d, rx, -rp, primal_target, dual_target)
         step = kernels.take_step(s, z, g_x, rg, d, g_dx, correction, delta_in, 0.99, ds, dz)
         x += step * dx

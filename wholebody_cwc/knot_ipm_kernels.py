@@ -39,13 +39,14 @@ def _cholesky(H, s, e, floor, absolute):
 
 
 @nb.njit(**_JIT)
-def condense(H, p_knot, p_i, p_j, p_val, rho, d, comp_s, comp_n, ptr, VT, W, fixed_knot, fixed_idx):
+def condense(H, p_knot, p_i, p_j, p_val, rho, d, comp_s, comp_n, groups, OG, pair_i, pair_j,
+             work, fixed_knot, fixed_idx):
     """``H[:, :, k] = P_k + ρ I + Σ_r d_r g_r g_r^T`` over the rows r of knot k, per component.
 
-    ``H`` is (b, b, N), knot index last (the factorization vectorizes over knots). ``VT``
-    (nc_max, rows) holds each row's coefficients on its component, rows grouped by component
-    then knot (``ptr[c, k]`` .. ``ptr[c, k + 1]``), ``d`` in the same order. Fixed variables get
-    an identity row and column.
+    ``H`` is (b, b, N), knot index last. Rows come in groups of knots with one template
+    (:func:`templates`), so the sum is one matrix product a group: ``O_g (pairs x R)`` (the
+    template's products ``g_ri g_rj``) times ``d_g (R x nk)``. Fixed variables get an identity
+    row and column.
     """
     N = H.shape[2]
     for c in range(comp_s.shape[0]):  # only the components' lower triangles are ever read
@@ -57,22 +58,17 @@ def condense(H, p_knot, p_i, p_j, p_val, rho, d, comp_s, comp_n, ptr, VT, W, fix
                 H[i, i, k] = rho
     for t in range(p_knot.shape[0]):
         H[p_i[t], p_j[t], p_knot[t]] += p_val[t]
-    for c in range(comp_s.shape[0]):
-        a, nc = comp_s[c], comp_n[c]
-        for k in range(N):
-            p0 = ptr[c, k]
-            R = ptr[c, k + 1] - p0
-            for r in range(R):
-                W[nc, r] = np.sqrt(d[p0 + r])
-            for i in range(nc):
-                for r in range(R):
-                    W[i, r] = VT[i, p0 + r] * W[nc, r]
-            for i in range(nc):
-                for j in range(i + 1):
-                    v = 0.0
-                    for r in range(R):
-                        v += W[i, r] * W[j, r]
-                    H[a + i, a + j, k] += v
+    for g in range(groups.shape[0]):
+        c, k0, nk, R, row0, _, o0, q0, nq = groups[g]
+        if nq == 0:
+            continue
+        a = comp_s[c]
+        T = work[: nq * nk].reshape(nq, nk)
+        np.dot(OG[o0 : o0 + nq * R].reshape(nq, R), d[row0 : row0 + R * nk].reshape(R, nk), T)
+        for q in range(nq):
+            i, j = a + pair_i[q0 + q], a + pair_j[q0 + q]
+            for k in range(nk):
+                H[i, j, k0 + k] += T[q, k]
     for f in range(fixed_knot.shape[0]):
         k, i = fixed_knot[f], fixed_idx[f]
         for c in range(comp_s.shape[0]):
@@ -84,32 +80,148 @@ def condense(H, p_knot, p_i, p_j, p_val, rho, d, comp_s, comp_n, ptr, VT, W, fix
 
 
 @nb.njit(**_JIT)
-def factor_knots(H, comp_s, comp_m, comp_e, comp_l, M, rho, floor):
-    """Cholesky of every knot's components (in place, vectorized over knots); ``M = (H^-1)_LL``.
+def templates(ptr, VT, comp_n):
+    """Group consecutive knots whose rows of a component are identical (bit for bit).
 
-    ``M[:, :, k]`` is the inverse of knot k's Hessian restricted to its link variables.
+    ``ptr`` and ``VT`` are :func:`row_layout`'s (rows sorted by component, then knot): in the
+    CWC program the knots of a contact phase share their rows. Returns ``(groups, V, OG,
+    pair_i, pair_j, new_slot)``. ``groups[g] = (component, k0, nk, R, row0, v0, o0, q0, nq)``:
+    knots ``k0 .. k0 + nk`` share the ``R x nc`` template ``V[v0 : v0 + R nc]`` (row-major);
+    row r of knot k moves to ``new_slot = row0 + r nk + (k - k0)`` (a group's rows are a
+    matrix, knots contiguous); ``OG[o0 : o0 + nq R]`` (``nq x R``) holds ``V_ri V_rj`` for the
+    group's ``nq`` non-zero pairs ``i >= j`` (``pair_i``, ``pair_j`` from ``q0``).
+    """
+    n_components, N = ptr.shape[0], ptr.shape[1] - 1
+    first = np.zeros((n_components, N), dtype=np.bool_)
+    n_groups = 0
+    n_values = 0
+    for c in range(n_components):
+        nc = comp_n[c]
+        k0 = 0
+        for k in range(N):
+            R = ptr[c, k + 1] - ptr[c, k]
+            same = k > 0 and R == ptr[c, k0 + 1] - ptr[c, k0]
+            if same:
+                p, q = ptr[c, k0], ptr[c, k]
+                for r in range(R):
+                    for i in range(nc):
+                        if VT[i, p + r] != VT[i, q + r]:
+                            same = False
+                            break
+                    if not same:
+                        break
+            if not same:
+                first[c, k] = True
+                k0 = k
+                n_groups += 1
+                n_values += R * nc
+    groups = np.zeros((n_groups, 9), dtype=np.int64)
+    V = np.empty(n_values)
+    g = -1
+    v0 = 0
+    n_pairs = 0
+    for c in range(n_components):
+        nc = comp_n[c]
+        for k in range(N):
+            if first[c, k]:
+                g += 1
+                R = ptr[c, k + 1] - ptr[c, k]
+                groups[g, 0], groups[g, 1], groups[g, 3] = c, k, R
+                groups[g, 4], groups[g, 5] = ptr[c, k], v0
+                for r in range(R):
+                    for i in range(nc):
+                        V[v0 + r * nc + i] = VT[i, ptr[c, k] + r]
+                nq = 0
+                for i in range(nc):
+                    for j in range(i + 1):
+                        for r in range(R):
+                            if V[v0 + r * nc + i] * V[v0 + r * nc + j] != 0.0:
+                                nq += 1
+                                break
+                groups[g, 7], groups[g, 8] = n_pairs, nq
+                n_pairs += nq
+                v0 += R * nc
+            groups[g, 2] += 1
+    pair_i = np.empty(n_pairs, dtype=np.int64)
+    pair_j = np.empty(n_pairs, dtype=np.int64)
+    o_size = 0
+    for g in range(n_groups):
+        groups[g, 6] = o_size
+        o_size += groups[g, 8] * groups[g, 3]
+    OG = np.empty(o_size)
+    new_slot = np.empty(VT.shape[1], dtype=np.int64)
+    for g in range(n_groups):
+        c, k0, nk, R, row0, v0, o0, q0, _ = groups[g]
+        nc = comp_n[c]
+        q = q0
+        for i in range(nc):
+            for j in range(i + 1):
+                used = False
+                for r in range(R):
+                    if V[v0 + r * nc + i] * V[v0 + r * nc + j] != 0.0:
+                        used = True
+                        break
+                if used:
+                    pair_i[q], pair_j[q] = i, j
+                    for r in range(R):
+                        OG[o0 + (q - q0) * R + r] = V[v0 + r * nc + i] * V[v0 + r * nc + j]
+                    q += 1
+        for k in range(k0, k0 + nk):
+            for r in range(R):
+                new_slot[ptr[c, k] + r] = row0 + r * nk + (k - k0)
+    return groups, V, OG, pair_i, pair_j, new_slot
+
+
+@nb.njit(**_JIT)
+def group_product(groups, V, comp_s, comp_n, x, work, out):
+    """``out = G x`` from the templates, one matrix product a group (``x`` is (N, b))."""
+    for g in range(groups.shape[0]):
+        c, k0, nk, R, row0, v0 = groups[g, :6]
+        a, nc = comp_s[c], comp_n[c]
+        X = work[: nc * nk].reshape(nc, nk)
+        for i in range(nc):
+            for k in range(nk):
+                X[i, k] = x[k0 + k, a + i]
+        np.dot(V[v0 : v0 + R * nc].reshape(R, nc), X, out[row0 : row0 + R * nk].reshape(R, nk))
+
+
+@nb.njit(**_JIT)
+def group_product_t(groups, V, comp_s, comp_n, z, work, out):
+    """``out = G^T z`` from the templates (``out`` is (N, b), knot-major)."""
+    out[:] = 0.0
+    for g in range(groups.shape[0]):
+        c, k0, nk, R, row0, v0 = groups[g, :6]
+        a, nc = comp_s[c], comp_n[c]
+        T = work[: nk * nc].reshape(nk, nc)
+        np.dot(z[row0 : row0 + R * nk].reshape(R, nk).T, V[v0 : v0 + R * nc].reshape(R, nc), T)
+        for k in range(nk):
+            for i in range(nc):
+                out[k0 + k, a + i] += T[k, i]
+
+
+@nb.njit(**_JIT)
+def factor_knots(H, comp_s, comp_m, comp_e, comp_l, M, rho, floor, k_lo, k_hi):
+    """Cholesky of knots ``k_lo .. k_hi``' components (in place, vectorized over knots).
+
+    ``M[:, :, k] = (H^-1)_LL`` is the inverse of knot k's Hessian restricted to its link
+    variables; its entries between components are zero (set once, never written).
     A pivot below ``max(floor * its diagonal entry, ρ)`` (rounding: the blocks are regularized by
     ρ, so no exact pivot is smaller) is raised to it. Returns ``ρ max M_ii``: at most 1 in exact
     arithmetic (``H >= ρ I``), larger when rounding spoiled the factors.
     """
-    N = H.shape[2]
-    nL = M.shape[0]
-    for i in range(nL):
-        for j in range(nL):
-            for k in range(N):
-                M[i, j, k] = 0.0
-    inverse = np.empty(N)
-    acc = np.empty(N)
+    k_lo, k_hi = np.uint64(k_lo), np.uint64(k_hi)  # unsigned: no wraparound, so loops vectorize
+    inverse = np.empty(k_hi)
+    acc = np.empty(k_hi)
     largest = 0.0
     for c in range(comp_s.shape[0]):
         s, m, e, lo = comp_s[c], comp_m[c], comp_e[c], comp_l[c]
         for j in range(s, e):
-            for k in range(N):
+            for k in range(k_lo, k_hi):
                 acc[k] = H[j, j, k]
             for t in range(s, j):
-                for k in range(N):
+                for k in range(k_lo, k_hi):
                     acc[k] -= H[j, t, k] * H[j, t, k]
-            for k in range(N):
+            for k in range(k_lo, k_hi):
                 lowest = max(floor * abs(H[j, j, k]), rho)
                 v = acc[k]
                 if not v > lowest:  # also catches NaN
@@ -119,68 +231,71 @@ def factor_knots(H, comp_s, comp_m, comp_e, comp_l, M, rho, floor):
                 inverse[k] = 1.0 / root
             for i in range(j + 1, e):
                 for t in range(s, j):
-                    for k in range(N):
+                    for k in range(k_lo, k_hi):
                         H[i, j, k] -= H[i, t, k] * H[j, t, k]
-                for k in range(N):
+                for k in range(k_lo, k_hi):
                     H[i, j, k] *= inverse[k]
         nl = e - m
-        X = np.zeros((nl, nl, N))  # X = L_LL^-1 (lower), (H^-1)_LL = X^T X
+        X = np.empty((nl, nl, k_hi - k_lo))  # X = L_LL^-1 (lower), (H^-1)_LL = X^T X
         for i in range(nl):
-            for k in range(N):
+            for k in range(k_lo, k_hi):
                 inverse[k] = 1.0 / H[m + i, m + i, k]
             for j in range(i):
-                for k in range(N):
+                for k in range(k_lo, k_hi):
                     acc[k] = 0.0
                 for t in range(j, i):
-                    for k in range(N):
-                        acc[k] -= H[m + i, m + t, k] * X[t, j, k]
-                for k in range(N):
-                    X[i, j, k] = acc[k] * inverse[k]
-            for k in range(N):
-                X[i, i, k] = inverse[k]
+                    for k in range(k_lo, k_hi):
+                        acc[k] -= H[m + i, m + t, k] * X[t, j, k - k_lo]
+                for k in range(k_lo, k_hi):
+                    X[i, j, k - k_lo] = acc[k] * inverse[k]
+            for k in range(k_lo, k_hi):
+                X[i, i, k - k_lo] = inverse[k]
         for i in range(nl):
             for j in range(i + 1):
-                for k in range(N):
+                for k in range(k_lo, k_hi):
                     acc[k] = 0.0
                 for t in range(i, nl):
-                    for k in range(N):
-                        acc[k] += X[t, i, k] * X[t, j, k]
-                for k in range(N):
+                    for k in range(k_lo, k_hi):
+                        acc[k] += X[t, i, k - k_lo] * X[t, j, k - k_lo]
+                for k in range(k_lo, k_hi):
                     M[lo + i, lo + j, k] = acc[k]
                     M[lo + j, lo + i, k] = acc[k]
-            for k in range(N):
+            for k in range(k_lo, k_hi):
                 largest = max(largest, M[lo + i, lo + i, k])
     return rho * largest
 
 
 @nb.njit(**_JIT)
-def schur_blocks(M, em_idx, em_val, ep_idx, ep_val, delta, pad, Sd, C):
-    """Blocks of ``T = A H^-1 A^T + δ I``: ``Sd[l]`` = T[l, l] (lower), ``C[l]`` = T[l, l-1].
+def schur_blocks(M, em_idx, em_val, ep_idx, ep_val, delta, pad, Sd, C, lo, hi):
+    """Blocks ``Sd[l] = T[l, l]`` (lower) and ``C[l] = T[l, l-1]`` for links ``lo .. hi``.
 
-    ``T[l, l] = E-_l M_l E-_l^T + E+_l M_{l+1} E+_l^T``, ``T[l+1, l] = E-_{l+1} M_{l+1} E+_l^T``;
+    ``T = A H^-1 A^T + δ I``: ``T[l, l] = E-_l M_l E-_l^T + E+_l M_{l+1} E+_l^T`` and
+    ``T[l, l-1] = E-_l M_l E+_{l-1}^T``;
     row i of every E- (E+) has ``n_terms`` entries on link variables ``em_idx[i]``
     (``ep_idx[i]``) with values ``em_val[i, :, l]``: the same pattern on every link, so the sums
     vectorize over links. ``Sd`` and ``C`` come out link-major for the sequential Cholesky.
     """
     nE, n_terms = em_idx.shape
-    L = em_val.shape[2]
-    acc = np.empty(L)
+    acc = np.empty(hi)
+    one = np.uint64(1)
+    first = np.uint64(max(lo, 1))
+    lo, hi = np.uint64(lo), np.uint64(hi)  # unsigned: no wraparound, so loops vectorize
     for i in range(nE):
         for j in range(i + 1):
-            for k in range(L):
+            for k in range(lo, hi):
                 acc[k] = 0.0
             for a in range(n_terms):
                 ia, ib = em_idx[i, a], ep_idx[i, a]
                 for q in range(n_terms):
                     ja, jb = em_idx[j, q], ep_idx[j, q]
-                    for k in range(L):
+                    for k in range(lo, hi):
                         acc[k] += (em_val[i, a, k] * em_val[j, q, k] * M[ia, ja, k]
-                                   + ep_val[i, a, k] * ep_val[j, q, k] * M[ib, jb, k + 1])
-            for k in range(L):
+                                   + ep_val[i, a, k] * ep_val[j, q, k] * M[ib, jb, k + one])
+            for k in range(lo, hi):
                 Sd[k, i, j] = acc[k]
-        for k in range(L):
+        for k in range(lo, hi):
             Sd[k, i, i] += delta
-    for k in range(L):
+    for k in range(lo, hi):
         for i in range(nE):
             if pad[i, k]:
                 for j in range(nE):
@@ -189,23 +304,26 @@ def schur_blocks(M, em_idx, em_val, ep_idx, ep_val, delta, pad, Sd, C):
                 Sd[k, i, i] = 1.0
     for i in range(nE):
         for j in range(nE):
-            for k in range(L):
+            for k in range(first, hi):
                 acc[k] = 0.0
             for a in range(n_terms):
                 ia = em_idx[i, a]
                 for q in range(n_terms):
                     jb = ep_idx[j, q]
-                    for k in range(L - 1):
-                        acc[k] += em_val[i, a, k + 1] * ep_val[j, q, k] * M[ia, jb, k + 1]
-            for k in range(L - 1):
-                C[k + 1, i, j] = 0.0 if (pad[i, k + 1] or pad[j, k]) else acc[k]
+                    for k in range(first, hi):
+                        acc[k] += em_val[i, a, k] * ep_val[j, q, k - one] * M[ia, jb, k]
+            for k in range(first, hi):
+                C[k, i, j] = 0.0 if (pad[i, k] or pad[j, k - one]) else acc[k]
 
 
 @nb.njit(**_JIT)
-def block_tridiagonal_cholesky(Sd, C, delta, floor):
-    """In place: ``Sd[l] <- L_l``, ``C[l] <- T[l, l-1] L_{l-1}^-T``; False if not finite."""
-    n_links, nE = Sd.shape[0], Sd.shape[1]
-    for link in range(n_links):
+def block_tridiagonal_cholesky(Sd, C, delta, floor, lo, hi):
+    """In place for links ``lo .. hi``: ``Sd[l] <- L_l``, ``C[l] <- T[l, l-1] L_{l-1}^-T``.
+
+    Links before ``lo`` must be factored already. Returns False if a factor is not finite.
+    """
+    nE = Sd.shape[1]
+    for link in range(lo, hi):
         S, B = Sd[link], C[link]
         if link > 0:
             P = Sd[link - 1]
@@ -228,17 +346,27 @@ def block_tridiagonal_cholesky(Sd, C, delta, floor):
 
 
 @nb.njit(**_JIT)
-def factor(H, comp_s, comp_m, comp_e, comp_l, M, em_idx, em_val, ep_idx, ep_val, rho, delta, pad,
-           Sd, C, floor):
+def factor(H, comp_s, comp_m, comp_e, comp_l, M, em_idx, em_val, ep_idx, ep_val, rho, delta,
+           pad, Sd, C, floor, chunk):
     """Factor every knot's Hessian, form ``M = (H^-1)_LL`` and factor the Schur complement.
 
+    Works ``chunk`` knots at a time (knot factors, then the Schur blocks and their Cholesky for
+    the links between them), so that a chunk's blocks stay in cache on long horizons.
     Returns ``ρ max|M|`` (at most 1 in exact arithmetic: ``H >= ρ I``) or ``inf`` when the Schur
     factor is not finite: larger values flag rounding trouble (then refactor with a larger ρ).
     """
-    largest = factor_knots(H, comp_s, comp_m, comp_e, comp_l, M, rho, floor)
-    schur_blocks(M, em_idx, em_val, ep_idx, ep_val, delta, pad, Sd, C)
-    if not block_tridiagonal_cholesky(Sd, C, delta, floor):
-        return np.inf
+    N = H.shape[2]
+    largest = 0.0
+    done = 0  # links factored so far
+    for lo in range(0, N, chunk):
+        hi = min(lo + chunk, N)
+        largest = max(largest, factor_knots(H, comp_s, comp_m, comp_e, comp_l, M, rho, floor,
+                                            lo, hi))
+        links = hi - 1  # links 0 .. hi - 1 have both knots factored
+        schur_blocks(M, em_idx, em_val, ep_idx, ep_val, delta, pad, Sd, C, done, links)
+        if not block_tridiagonal_cholesky(Sd, C, delta, floor, done, links):
+            return np.inf
+        done = links
     return largest
 
 
@@ -364,23 +492,20 @@ def row_structure(indptr, indices, data, n_rows, bound_cols, b):
 @nb.njit(**_JIT)
 def row_layout(indptr, indices, data, n_rows, bound_cols, bound_vals, b, N, knot, largest,
                position, component, comp_s, n_components, nc_max):
-    """Rows sorted by (component, knot), scaled to unit max-norm, in two layouts.
+    """Rows sorted by (component, knot), scaled to unit max-norm, coefficients column-major.
 
-    G comes in CSR. Coefficients column-major (``VT``) for the condensation, CSR (columns in the
-    permuted order) for products. Returns ``(ptr (n_components, N + 1), order (sorted slot ->
-    row), VT (nc_max, rows), csr_indptr, csr_indices, csr_data)``.
+    G comes in CSR. Returns ``(ptr (n_components, N + 1), order (sorted slot -> row),
+    VT (nc_max, rows))``: row q of component c has its coefficients on the component's
+    variables in ``VT[:, q]``; :func:`templates` groups them.
     """
     m = knot.shape[0]
     comp = np.full(m, -1, dtype=np.int64)
-    row_nnz = np.zeros(m, dtype=np.int64)
     for r in range(n_rows):
         for p in range(indptr[r], indptr[r + 1]):
             if data[p] != 0.0:
                 comp[r] = component[position[indices[p] % b]]
-                row_nnz[r] += 1
     for t in range(bound_cols.shape[0]):
         comp[n_rows + t] = component[position[bound_cols[t] % b]]
-        row_nnz[n_rows + t] = 1
     counts = np.zeros(n_components * N + 1, dtype=np.int64)
     for r in range(m):
         counts[comp[r] * N + knot[r] + 1] += 1
@@ -398,36 +523,17 @@ def row_layout(indptr, indices, data, n_rows, bound_cols, bound_vals, b, N, knot
         slot[r] = fill[g]
         order[fill[g]] = r
         fill[g] += 1
-    csr_indptr = np.zeros(m + 1, dtype=np.int32)
-    for r in range(m):
-        csr_indptr[slot[r] + 1] = row_nnz[r]
-    for q in range(m):
-        csr_indptr[q + 1] += csr_indptr[q]
-    csr_indices = np.empty(csr_indptr[m], dtype=np.int32)
-    csr_data = np.empty(csr_indptr[m])
     VT = np.zeros((nc_max, m))
     for r in range(n_rows):
         q = slot[r]
-        cursor = csr_indptr[q]
         base = comp_s[comp[r]]
         for p in range(indptr[r], indptr[r + 1]):
             if data[p] != 0.0:
-                j = indices[p]
-                i = position[j % b]
-                v = data[p] / largest[r]
-                VT[i - base, q] = v
-                csr_indices[cursor] = (j // b) * b + i
-                csr_data[cursor] = v
-                cursor += 1
+                VT[position[indices[p] % b] - base, q] = data[p] / largest[r]
     for t in range(bound_cols.shape[0]):
         r = n_rows + t
-        j = bound_cols[t]
-        i = position[j % b]
-        q = slot[r]
-        VT[i - comp_s[comp[r]], q] = bound_vals[t]
-        csr_indices[csr_indptr[q]] = (j // b) * b + i
-        csr_data[csr_indptr[q]] = bound_vals[t]
-    return ptr, order, VT, csr_indptr, csr_indices, csr_data
+        VT[position[bound_cols[t] % b] - comp_s[comp[r]], slot[r]] = bound_vals[t]
+    return ptr, order, VT
 
 
 # ---------------------------------------------------------------------------- interior point
