@@ -59,11 +59,32 @@ def _stacked_rows(counts: np.ndarray, group: np.ndarray) -> tuple[np.ndarray, np
 
 
 def _fixed_width_csr(col: np.ndarray, val: np.ndarray, n_columns: int) -> sp.csr_matrix:
-    """CSR matrix whose row i has the entries ``val[i]`` at columns ``col[i]`` (no sorting)."""
-    n_rows, width = col.shape
+    """CSR matrix whose row i has the non-zero entries of ``val[i]`` at columns ``col[i]``."""
+    keep = val != 0.0
+    indptr = np.zeros(len(col) + 1, dtype=np.int32)
+    np.cumsum(keep.sum(axis=1), out=indptr[1:])
     return sp.csr_matrix(
-        (val.ravel(), col.ravel(), width * np.arange(n_rows + 1)), (n_rows, n_columns)
+        (val[keep], col[keep].astype(np.int32), indptr), (len(col), n_columns)
     )
+
+
+def _stacked_csr(blocks: list, n_columns: int) -> sp.csr_matrix:
+    """Row blocks stacked into one CSR matrix without explicit zeros.
+
+    One concatenation instead of ``sp.vstack`` + ``eliminate_zeros`` (the blocks come without
+    zeros from :func:`_fixed_width_csr`; e.g. friction facets have no torque part).
+    """
+    blocks = [sp.csr_matrix(block) for block in blocks]
+    data = np.concatenate([block.data for block in blocks])
+    indices = np.concatenate([block.indices for block in blocks])
+    row_nnz = np.concatenate([np.diff(block.indptr) for block in blocks])
+    keep = data != 0.0
+    if not keep.all():
+        row_of_entry = np.repeat(np.arange(len(row_nnz)), row_nnz)
+        row_nnz = np.bincount(row_of_entry[keep], minlength=len(row_nnz))
+        data, indices = data[keep], indices[keep]
+    indptr = np.concatenate([[0], np.cumsum(row_nnz)])
+    return sp.csr_matrix((data, indices, indptr), (len(row_nnz), n_columns))
 
 
 @dataclass(frozen=True)
@@ -273,8 +294,7 @@ class CwcProblem:
         if self.relax:
             blocks["margin_floor"] = self._margin_floor_rows()
         # CSR: the rows are built row-wise; backends that want CSC convert (PIQP, Clarabel)
-        self.G = sp.vstack([sp.csr_matrix(blk[0]) for blk in blocks.values()], format="csr")
-        self.G.eliminate_zeros()  # e.g. friction facets have no torque part
+        self.G = _stacked_csr([blk[0] for blk in blocks.values()], self.n_variables)
         self.h = np.concatenate([blk[1] for blk in blocks.values()])
         self.row_counts = {"integration": equality.shape[0], "boundary": row - equality.shape[0]}
         self.row_counts.update({name: blk[0].shape[0] for name, blk in blocks.items()})
@@ -320,54 +340,54 @@ class CwcProblem:
             (9 * (n - 1), self.n_variables),
         )
 
+    def _margin_groups(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """ā (eq. 8) once for every distinct (phase, p_w), and how rows gather from it.
+
+        Returns ``(knot of every margin row, index of every row in the stack, stacked ā (·, 6))``.
+        """
+        phase = self.schedule.phase_of_knot
+        keys, group = np.unique(
+            np.column_stack([phase, self.disturbance_points]), axis=0, return_inverse=True
+        )
+        facets = [self.cones[int(key[0])].facets for key in keys]
+        counts = np.array([len(a) for a in facets])
+        a = np.vstack(facets)
+        p_w = np.repeat(keys[:, 1:], counts, axis=0)
+        # ā = -a / sqrt(a^T T Q^-1 T^T a), with T^T a = [a_f + a_τ × p ; a_τ] (eq. 6)
+        t = a[:, 3:]  # a_τ × p, written out (np.cross is slow on small arrays)
+        cross = np.column_stack([t[:, 1] * p_w[:, 2] - t[:, 2] * p_w[:, 1],
+                                 t[:, 2] * p_w[:, 0] - t[:, 0] * p_w[:, 2],
+                                 t[:, 0] * p_w[:, 1] - t[:, 1] * p_w[:, 0]])
+        transformed = np.hstack([a[:, :3] + cross, t])
+        q_inverse = np.linalg.inv(self.disturbance_norm)
+        scale = np.sqrt(((transformed @ q_inverse) * transformed).sum(axis=1))
+        knots, picked = _stacked_rows(counts, group.ravel())
+        return knots, picked, -a / scale[:, None]
+
     def margin_vectors_per_row(self) -> tuple[np.ndarray, np.ndarray]:
         """(knot of every margin row, ā of every row (rows, 6)), eq. 8, vectorized over rows.
 
         ā depends on the knot's phase (its facets) and disturbance point only: it is computed
         once for every distinct (phase, p_w), then gathered row by row.
         """
-        phase = self.schedule.phase_of_knot
-        keys, group = np.unique(
-            np.column_stack([phase, self.disturbance_points]), axis=0, return_inverse=True
-        )
-        group = group.ravel()
-        q_inverse = np.linalg.inv(self.disturbance_norm)
-        blocks = []
-        for key in keys:
-            a = self.cones[int(key[0])].facets
-            # ā = -a / sqrt(a^T T Q^-1 T^T a), with T^T a = [a_f + a_τ × p ; a_τ] (eq. 6)
-            t, p_w = a[:, 3:], key[1:]  # a_τ × p, written out (np.cross is slow on small arrays)
-            cross = np.column_stack([t[:, 1] * p_w[2] - t[:, 2] * p_w[1],
-                                     t[:, 2] * p_w[0] - t[:, 0] * p_w[2],
-                                     t[:, 0] * p_w[1] - t[:, 1] * p_w[0]])
-            transformed = np.hstack([a[:, :3] + cross, t])
-            scale = np.sqrt(((transformed @ q_inverse) * transformed).sum(axis=1))
-            blocks.append(-a / scale[:, None])
-        knots, picked = _stacked_rows(np.array([len(block) for block in blocks]), group)
-        return knots, np.vstack(blocks)[picked]
+        knots, picked, abar = self._margin_groups()
+        return knots, abar[picked]
 
     def _margin_rows(self):
         """Eq. 10: ``ε - ā_f.(m r̈) - ā_τ.(k̇_O + (m g) × ... r) <= -m ā_f.g`` per facet."""
-        knots, abar = self.margin_vectors_per_row()
-        self._margin_knots, self._margin_abar = knots, abar
+        knots, picked, abar = self._margin_groups()
         m, weight = self.mass, self.mass * self.gravity
-        n_rows = len(knots)
         # wrench = [m r̈ - m g ; k̇_O - r × m g] and -r × (m g) = skew(m g) r, so the row is
         # ε - m ā_f.r̈ - ā_τ.k̇_O - ā_τ.(skew(m g) r) <= -m ā_f.g, and
         # -ā_τ.(skew(m g) r) = (skew(m g) ā_τ).r because skew(m g)^T = -skew(m g).
-        r_coefficient = abar[:, 3:] @ skew(weight).T
-        cols = [self.index(EPS, knots)[:, None]]
-        vals = [np.ones((n_rows, 1))]
-        cols.append(self.index(RDD, knots)[:, None] + np.arange(3))
-        vals.append(-m * abar[:, :3])
-        cols.append(self.index(KD, knots)[:, None] + np.arange(3))
-        vals.append(-abar[:, 3:])
-        cols.append(self.index(R, knots)[:, None] + np.arange(3))
-        vals.append(r_coefficient)
-        col = np.hstack(cols)
-        val = np.hstack(vals)
-        matrix = _fixed_width_csr(col, val, self.n_variables)
-        rhs = -m * abar[:, :3] @ self.gravity
+        # Coefficients once per (phase, p_w), gathered row by row; columns knot * block + offset
+        values = np.hstack([
+            np.ones((len(abar), 1)), -m * abar[:, :3], -abar[:, 3:], abar[:, 3:] @ skew(weight).T,
+        ])
+        offsets = np.concatenate([[EPS], RDD + np.arange(3), KD + np.arange(3), R + np.arange(3)])
+        col = self.index(0, knots)[:, None] + offsets
+        matrix = _fixed_width_csr(col, values[picked], self.n_variables)
+        rhs = (-m * abar[:, :3] @ self.gravity)[picked]
         return matrix, rhs
 
     def _ellipsoid_cones(self):
@@ -505,40 +525,37 @@ class CwcProblem:
         minimizing s drives every active u to its absolute value.
         """
         n = self.n_knots
-        phase = self.schedule.phase_of_knot
-        centers = np.array([region.box_center for region in self.regions])[phase]  # (N, 3)
-        halves = np.array([region.box_half_sizes for region in self.regions])[phase]
+        centers = np.array([region.box_center for region in self.regions])  # (phases, 3)
+        halves = np.array([region.box_half_sizes for region in self.regions])
+        n_phases = len(centers)
         aux = PAPER_VARIABLES_PER_KNOT
-        knots = np.arange(n)
-        cols, vals = [], []  # entries row by row
+        cols, vals = [], []  # entries row by row: column offsets in a knot, values per phase
         # 12 rows a knot: ±(ṙ_{d+2} - σ ṙ_{d+1}) - u[d, σ] <= 0
         for d in range(3):
             for k, sigma in enumerate((1.0, -1.0)):
                 for sign in (1.0, -1.0):
-                    cols += [
-                        self.index(RD, knots) + (d + 2) % 3,
-                        self.index(RD, knots) + (d + 1) % 3,
-                        self.index(aux + 2 * d + k, knots),
-                    ]
-                    vals += [np.full(n, sign), np.full(n, -sign * sigma), np.full(n, -1.0)]
+                    cols += [RD + (d + 2) % 3, RD + (d + 1) % 3, aux + 2 * d + k]
+                    vals += [np.full(n_phases, sign), np.full(n_phases, -sign * sigma),
+                             np.full(n_phases, -1.0)]
         # 8 rows a knot
         for alpha in SIGNS:
-            coefficient = self.mass * np.cross(centers, alpha)  # (N, 3) on ṙ
+            coefficient = self.mass * np.cross(centers, alpha)  # (phases, 3) on ṙ
             for axis in range(3):
-                cols += [self.index(K, knots) + axis, self.index(RD, knots) + axis]
-                vals += [np.full(n, alpha[axis]), coefficient[:, axis]]
+                cols += [K + axis, RD + axis]
+                vals += [np.full(n_phases, alpha[axis]), coefficient[:, axis]]
             for d in range(3):
                 sigma = alpha[(d + 1) % 3] * alpha[(d + 2) % 3]
-                cols.append(self.index(aux + 2 * d + (0 if sigma > 0 else 1), knots))
+                cols.append(aux + 2 * d + (0 if sigma > 0 else 1))
                 vals.append(self.mass * halves[:, d])
-            cols.append(self.index(S, knots))
-            vals.append(np.full(n, -1.0))
+            cols.append(S)
+            vals.append(np.full(n_phases, -1.0))
         # the entries were listed row by row (3 a row, then 10 a row), the same for every knot:
         # CSR directly, knot-major
         counts = np.tile([3] * 12 + [10] * 8, n)
+        values = np.stack(vals, axis=1)[self.schedule.phase_of_knot]
+        columns = self.index(0)[:, None] + np.array(cols)
         matrix = sp.csr_matrix(
-            (np.stack(vals, axis=1).ravel(), np.stack(cols, axis=1).ravel(),
-             np.concatenate([[0], np.cumsum(counts)])),
+            (values.ravel(), columns.ravel(), np.concatenate([[0], np.cumsum(counts)])),
             (20 * n, self.n_variables),
         )
         return matrix, np.zeros(20 * n)

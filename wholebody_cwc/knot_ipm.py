@@ -220,8 +220,13 @@ class KnotBandedQp:
         self.comp_n = as_int(sizes)
         # knots of a contact phase share their rows bit for bit: one template a group of knots
         self.groups, self.V, self.OG, self.pair_i, self.pair_j, new_slot = kernels.templates(
-            ptr, VT, self.comp_n
+            ptr, VT, self.comp_n, CHUNK
         )
+        # groups by chunk of knots (the factorization works a chunk at a time)
+        chunk_of = self.groups[:, 1] // CHUNK
+        self.groups = self.groups[np.argsort(chunk_of, kind="stable")]
+        n_chunks = (N + CHUNK - 1) // CHUNK
+        self.chunk_groups = as_int(np.searchsorted(np.sort(chunk_of), np.arange(n_chunks + 1)))
         nk, nq = self.groups[:, 2], self.groups[:, 8]
         self.work = np.empty(int(np.max(nk * np.maximum(nq, sizes[self.groups[:, 0]]))))
         order = order[np.argsort(new_slot)]
@@ -235,9 +240,13 @@ class KnotBandedQp:
         lower_tri = self.p_i >= self.p_j
         self.p_knot, self.p_i, self.p_j = (v[lower_tri] for v in (self.p_knot, self.p_i, self.p_j))
         self.p_val = P.data[lower_tri]
+        by_knot = np.argsort(self.p_knot, kind="stable")
+        self.p_knot, self.p_i, self.p_j, self.p_val = (
+            v[by_knot] for v in (self.p_knot, self.p_i, self.p_j, self.p_val)
+        )
+        self.chunk_cost = as_int(np.searchsorted(self.p_knot, np.arange(n_chunks + 1) * CHUNK))
         self.H = np.zeros((b, b, N))  # knot index last: kernels vectorize over knots
         self.M = np.zeros((nL, nL, N))  # entries between components stay zero
-        self.chunk = CHUNK
         self.Sd = np.zeros((N - 1, nE, nE))
         self.C = np.zeros((N - 1, nE, nE))
         self.nE, self.nL, self.m = nE, nL, m
@@ -252,15 +261,12 @@ class KnotBandedQp:
         Returns ``ρ max|(H^-1)_LL|``: at most 1 in exact arithmetic, larger (or inf) when rounding
         spoiled the factors.
         """
-        kernels.condense(
-            self.H, self.p_knot, self.p_i, self.p_j, self.p_val, rho, d, self.comp_s,
-            self.comp_n, self.groups, self.OG, self.pair_i, self.pair_j, self.work,
-            self.fixed_knot, self.fixed_idx,
-        )
         return kernels.factor(
-            self.H, self.comp_s, self.comp_m, self.comp_e, self.comp_l, self.M,
-            self.em_idx, self.em_val, self.ep_idx, self.ep_val, rho, delta, self.pad_t, self.Sd,
-            self.C, floor, self.chunk,
+            self.H, self.p_knot, self.p_i, self.p_j, self.p_val, d, self.comp_s, self.comp_n,
+            self.groups, self.OG, self.pair_i, self.pair_j, self.work, self.fixed_knot,
+            self.fixed_idx, self.chunk_groups, self.chunk_cost, self.comp_m, self.comp_e,
+            self.comp_l, self.M, self.em_idx, self.em_val, self.ep_idx, self.ep_val, rho, delta,
+            self.pad_t, self.Sd, self.C, floor, CHUNK,
         )
 
     def g_times(self, x: np.ndarray) -> np.ndarray:
@@ -425,6 +431,8 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
         rx -= GT(extra)
         dx, dy, g_dx = _refined_kkt(qp, d, rx, -rp, primal_target, dual_target)
         step = kernels.take_step(s, z, g_x, rg, d, g_dx, correction, delta_in, 0.99, ds, dz)
+        if verbose:
+            print(f"     step {step:.3f}  sigma {sigma:.2e}  regularization {regularization:.0e}")
         x += step * dx
         y += step * dy
     return qp.original(x), "max_iterations", max_iterations

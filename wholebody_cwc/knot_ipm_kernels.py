@@ -40,25 +40,26 @@ def _cholesky(H, s, e, floor, absolute):
 
 @nb.njit(**_JIT)
 def condense(H, p_knot, p_i, p_j, p_val, rho, d, comp_s, comp_n, groups, OG, pair_i, pair_j,
-             work, fixed_knot, fixed_idx):
-    """``H[:, :, k] = P_k + ρ I + Σ_r d_r g_r g_r^T`` over the rows r of knot k, per component.
+             work, fixed_knot, fixed_idx, k_lo, k_hi, g_lo, g_hi, p_lo, p_hi):
+    """``H[:, :, k] = P_k + ρ I + Σ_r d_r g_r g_r^T`` for knots ``k_lo .. k_hi``, per component.
 
     ``H`` is (b, b, N), knot index last. Rows come in groups of knots with one template
-    (:func:`templates`), so the sum is one matrix product a group: ``O_g (pairs x R)`` (the
-    template's products ``g_ri g_rj``) times ``d_g (R x nk)``. Fixed variables get an identity
-    row and column.
+    (:func:`templates`, groups ``g_lo .. g_hi`` lie in the knot range), so the sum is one
+    matrix product a group: ``OG_g (pairs x R)`` (the template's products ``g_ri g_rj``) times
+    ``d_g (R x nk)``. Cost entries ``p_lo .. p_hi`` are those of the range. Fixed variables get
+    an identity row and column.
     """
-    N = H.shape[2]
+    lo, hi = np.uint64(k_lo), np.uint64(k_hi)  # unsigned: no wraparound, so loops vectorize
     for c in range(comp_s.shape[0]):  # only the components' lower triangles are ever read
         for i in range(comp_s[c], comp_s[c] + comp_n[c]):
             for j in range(comp_s[c], i):
-                for k in range(N):
+                for k in range(lo, hi):
                     H[i, j, k] = 0.0
-            for k in range(N):
+            for k in range(lo, hi):
                 H[i, i, k] = rho
-    for t in range(p_knot.shape[0]):
+    for t in range(p_lo, p_hi):
         H[p_i[t], p_j[t], p_knot[t]] += p_val[t]
-    for g in range(groups.shape[0]):
+    for g in range(g_lo, g_hi):
         c, k0, nk, R, row0, _, o0, q0, nq = groups[g]
         if nq == 0:
             continue
@@ -71,6 +72,8 @@ def condense(H, p_knot, p_i, p_j, p_val, rho, d, comp_s, comp_n, groups, OG, pai
                 H[i, j, k0 + k] += T[q, k]
     for f in range(fixed_knot.shape[0]):
         k, i = fixed_knot[f], fixed_idx[f]
+        if k < k_lo or k >= k_hi:
+            continue
         for c in range(comp_s.shape[0]):
             if comp_s[c] <= i < comp_s[c] + comp_n[c]:
                 for j in range(comp_s[c], comp_s[c] + comp_n[c]):
@@ -80,11 +83,12 @@ def condense(H, p_knot, p_i, p_j, p_val, rho, d, comp_s, comp_n, groups, OG, pai
 
 
 @nb.njit(**_JIT)
-def templates(ptr, VT, comp_n):
+def templates(ptr, VT, comp_n, chunk):
     """Group consecutive knots whose rows of a component are identical (bit for bit).
 
     ``ptr`` and ``VT`` are :func:`row_layout`'s (rows sorted by component, then knot): in the
-    CWC program the knots of a contact phase share their rows. Returns ``(groups, V, OG,
+    CWC program the knots of a contact phase share their rows. Groups end at multiples of
+    ``chunk`` (the factorization's unit). Returns ``(groups, V, OG,
     pair_i, pair_j, new_slot)``. ``groups[g] = (component, k0, nk, R, row0, v0, o0, q0, nq)``:
     knots ``k0 .. k0 + nk`` share the ``R x nc`` template ``V[v0 : v0 + R nc]`` (row-major);
     row r of knot k moves to ``new_slot = row0 + r nk + (k - k0)`` (a group's rows are a
@@ -100,7 +104,7 @@ def templates(ptr, VT, comp_n):
         k0 = 0
         for k in range(N):
             R = ptr[c, k + 1] - ptr[c, k]
-            same = k > 0 and R == ptr[c, k0 + 1] - ptr[c, k0]
+            same = k % chunk != 0 and R == ptr[c, k0 + 1] - ptr[c, k0]
             if same:
                 p, q = ptr[c, k0], ptr[c, k]
                 for r in range(R):
@@ -346,20 +350,26 @@ def block_tridiagonal_cholesky(Sd, C, delta, floor, lo, hi):
 
 
 @nb.njit(**_JIT)
-def factor(H, comp_s, comp_m, comp_e, comp_l, M, em_idx, em_val, ep_idx, ep_val, rho, delta,
-           pad, Sd, C, floor, chunk):
-    """Factor every knot's Hessian, form ``M = (H^-1)_LL`` and factor the Schur complement.
+def factor(H, p_knot, p_i, p_j, p_val, d, comp_s, comp_n, groups, OG, pair_i, pair_j, work,
+           fixed_knot, fixed_idx, chunk_groups, chunk_cost, comp_m, comp_e, comp_l, M, em_idx,
+           em_val, ep_idx, ep_val, rho, delta, pad, Sd, C, floor, chunk):
+    """Condense with weights ``d``, factor the knots and the Schur complement on eq. 11.
 
-    Works ``chunk`` knots at a time (knot factors, then the Schur blocks and their Cholesky for
-    the links between them), so that a chunk's blocks stay in cache on long horizons.
-    Returns ``ρ max|M|`` (at most 1 in exact arithmetic: ``H >= ρ I``) or ``inf`` when the Schur
-    factor is not finite: larger values flag rounding trouble (then refactor with a larger ρ).
+    ``chunk`` knots at a time: :func:`condense`, the knots' Cholesky factors and
+    ``M = (H^-1)_LL``, then the Schur blocks and their Cholesky for the links between them, so
+    that a chunk's blocks stay in cache on long horizons. Chunk q's groups are
+    ``chunk_groups[q] .. chunk_groups[q + 1]``, its cost entries ``chunk_cost[q] ..``. Returns
+    ``ρ max|M|`` (at most 1 in exact arithmetic: ``H >= ρ I``) or ``inf`` when the Schur factor
+    is not finite: larger values flag rounding trouble (then refactor with a larger ρ).
     """
     N = H.shape[2]
     largest = 0.0
     done = 0  # links factored so far
-    for lo in range(0, N, chunk):
+    for q, lo in enumerate(range(0, N, chunk)):
         hi = min(lo + chunk, N)
+        condense(H, p_knot, p_i, p_j, p_val, rho, d, comp_s, comp_n, groups, OG, pair_i, pair_j,
+                 work, fixed_knot, fixed_idx, lo, hi, chunk_groups[q], chunk_groups[q + 1],
+                 chunk_cost[q], chunk_cost[q + 1])
         largest = max(largest, factor_knots(H, comp_s, comp_m, comp_e, comp_l, M, rho, floor,
                                             lo, hi))
         links = hi - 1  # links 0 .. hi - 1 have both knots factored
