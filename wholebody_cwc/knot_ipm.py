@@ -213,14 +213,14 @@ class KnotBandedQp:
         for comp in range(n_components):
             component_of[self.comp_s[comp] : self.comp_e[comp]] = comp
         sizes = self.comp_e - self.comp_s
-        ptr, order, VT = kernels.row_layout(
+        ptr, order, W = kernels.row_layout(
             G.indptr, G.indices, G.data, G.shape[0], bound_cols, bound_vals, b, N, row_knot,
             row_norm, as_int(position), component_of, self.comp_s, n_components, int(sizes.max()),
         )
         self.comp_n = as_int(sizes)
         # knots of a contact phase share their rows bit for bit: one template a group of knots
         self.groups, self.V, self.OG, self.pair_i, self.pair_j, new_slot = kernels.templates(
-            ptr, VT, self.comp_n, CHUNK
+            ptr, W, self.comp_n, CHUNK
         )
         # groups by chunk of knots (the factorization works a chunk at a time)
         chunk_of = self.groups[:, 1] // CHUNK
@@ -228,8 +228,11 @@ class KnotBandedQp:
         n_chunks = (N + CHUNK - 1) // CHUNK
         self.chunk_groups = as_int(np.searchsorted(np.sort(chunk_of), np.arange(n_chunks + 1)))
         nk, nq = self.groups[:, 2], self.groups[:, 8]
-        self.work = np.empty(int(np.max(nk * np.maximum(nq, sizes[self.groups[:, 0]]))))
-        order = order[np.argsort(new_slot)]
+        R = self.groups[:, 3]
+        widest = np.maximum(np.maximum(nq, R), sizes[self.groups[:, 0]])
+        self.work = np.empty(int(np.max(nk * widest)))  # per-group workspace of the kernels
+        self.work2 = np.empty(int(np.max(nk * sizes[self.groups[:, 0]])))
+        order[new_slot] = order.copy()  # row of every new slot
         self.row_order = order  # row i of the solver is row order[i] of [G; bound rows]
         self.row_norm = row_norm[order]  # max |coefficient| of every row: residuals in QP units
         self.h = h[order] / self.row_norm
@@ -249,6 +252,7 @@ class KnotBandedQp:
         self.M = np.zeros((nL, nL, N))  # entries between components stay zero
         self.Sd = np.zeros((N - 1, nE, nE))
         self.C = np.zeros((N - 1, nE, nE))
+        self._kkt_work = (np.empty((b, N)), np.empty((b, N)), np.empty((N - 1, nE)))
         self.nE, self.nL, self.m = nE, nL, m
 
     def original(self, x: np.ndarray) -> np.ndarray:
@@ -283,6 +287,22 @@ class KnotBandedQp:
                                 out.reshape(self.N, self.b))
         return out
 
+    def gt_times_sum(self, z: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """``G^T (z + y)`` without forming the sum."""
+        out = np.empty(self.n)
+        kernels.group_product_t_sum(self.groups, self.V, self.comp_s, self.comp_n, z, y,
+                                    self.work, self.work2, out.reshape(self.N, self.b))
+        return out
+
+    def gt_centering(self, dsdz: np.ndarray, scaled: np.ndarray, sigma_mu: float,
+                     correction: np.ndarray) -> np.ndarray:
+        """``G^T e``, Mehrotra's corrector ``e = (σμ - ds dz) / scaled`` added to correction."""
+        out = np.empty(self.n)
+        kernels.centering_product(self.groups, self.V, self.comp_s, self.comp_n, dsdz, scaled,
+                                  sigma_mu, correction, self.work, self.work2,
+                                  out.reshape(self.N, self.b))
+        return out
+
     def matrix(self) -> sp.csr_matrix:
         """``G`` assembled (permuted variables, scaled rows): for tests and inspection."""
         rows, cols, vals = [], [], []
@@ -305,7 +325,7 @@ class KnotBandedQp:
             self.H, self.comp_s, self.comp_m, self.comp_e, self.link_pos, self.em_idx, self.em_val,
             self.ep_idx, self.ep_val, self.Sd, self.C, self.fixed.reshape(self.N, self.b),
             rx.reshape(self.N, self.b), ry.reshape(self.N - 1, self.nE),
-            dx.reshape(self.N, self.b), dy.reshape(self.N - 1, self.nE),
+            dx.reshape(self.N, self.b), dy.reshape(self.N - 1, self.nE), CHUNK, *self._kkt_work,
         )
         return dx, dy
 
@@ -373,17 +393,18 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
     z = z + max(-1.5 * z.min(), 0.0) + 1e-6
     sz = s @ z
     s, z = s + 0.5 * sz / z.sum(), z + 0.5 * sz / s.sum()
-    rg, scaled, d, correction, extra, ds, dz = (np.empty(m) for _ in range(7))
+    rg, scaled, d, correction, dsdz = (np.empty(m) for _ in range(5))
     rd = np.empty(qp.n)
     dual = np.inf
     b_size = float(np.abs(b).max(initial=0.0))
+    # then computed by take_step, in the same pass as the step
+    sz, worst, size = kernels.inequality_terms(s, z, g_x, h, qp.row_norm, delta_in, rg, scaled,
+                                               d, correction)
     for iteration in range(max_iterations + 1):
         p_x = P @ x
         a_y = AT @ y
         a_x = A @ x
         rp = a_x - b
-        sz, worst, size = kernels.inequality_terms(s, z, g_x, h, qp.row_norm, delta_in, rg,
-                                                   scaled, d, correction)
         objective = float(0.5 * x @ p_x + c @ x)
         primal = max(float(np.abs(rp).max(initial=0.0)), worst)
         # as PIQP (eps_rel = 1e-10): absolute tolerance plus a relative part
@@ -423,14 +444,14 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
         if exact_dual:
             rx = -rd - GT(correction)
         else:
-            rx = -(p_x + c + a_y) - GT(z + correction)  # pinned entries: ignored by kkt()
+            rx = -(p_x + c + a_y) - qp.gt_times_sum(z, correction)  # pinned: ignored by kkt()
         dx, dy, g_dx = _refined_kkt(qp, d, rx, -rp, primal_target, None)
-        step, gap = kernels.affine_step(s, z, rg, d, g_dx, correction, delta_in, ds, dz)
+        step, gap = kernels.affine_step(s, z, rg, d, g_dx, correction, delta_in, dsdz)
         sigma = (gap / m / mu) ** 3
-        kernels.centering(ds, dz, scaled, sigma * mu, correction, extra)
-        rx -= GT(extra)
+        rx -= qp.gt_centering(dsdz, scaled, sigma * mu, correction)
         dx, dy, g_dx = _refined_kkt(qp, d, rx, -rp, primal_target, dual_target)
-        step = kernels.take_step(s, z, g_x, rg, d, g_dx, correction, delta_in, 0.99, ds, dz)
+        step, sz, worst, size = kernels.take_step(s, z, g_x, rg, d, g_dx, correction, delta_in,
+                                                  0.99, h, qp.row_norm, scaled)
         if verbose:
             print(f"     step {step:.3f}  sigma {sigma:.2e}  regularization {regularization:.0e}")
         x += step * dx

@@ -83,10 +83,10 @@ def condense(H, p_knot, p_i, p_j, p_val, rho, d, comp_s, comp_n, groups, OG, pai
 
 
 @nb.njit(**_JIT)
-def templates(ptr, VT, comp_n, chunk):
+def templates(ptr, W, comp_n, chunk):
     """Group consecutive knots whose rows of a component are identical (bit for bit).
 
-    ``ptr`` and ``VT`` are :func:`row_layout`'s (rows sorted by component, then knot): in the
+    ``ptr`` and ``W`` are :func:`row_layout`'s (rows sorted by component, then knot): in the
     CWC program the knots of a contact phase share their rows. Groups end at multiples of
     ``chunk`` (the factorization's unit). Returns ``(groups, V, OG,
     pair_i, pair_j, new_slot)``. ``groups[g] = (component, k0, nk, R, row0, v0, o0, q0, nq)``:
@@ -109,7 +109,7 @@ def templates(ptr, VT, comp_n, chunk):
                 p, q = ptr[c, k0], ptr[c, k]
                 for r in range(R):
                     for i in range(nc):
-                        if VT[i, p + r] != VT[i, q + r]:
+                        if W[p + r, i] != W[q + r, i]:
                             same = False
                             break
                     if not same:
@@ -134,7 +134,7 @@ def templates(ptr, VT, comp_n, chunk):
                 groups[g, 4], groups[g, 5] = ptr[c, k], v0
                 for r in range(R):
                     for i in range(nc):
-                        V[v0 + r * nc + i] = VT[i, ptr[c, k] + r]
+                        V[v0 + r * nc + i] = W[ptr[c, k] + r, i]
                 nq = 0
                 for i in range(nc):
                     for j in range(i + 1):
@@ -153,7 +153,7 @@ def templates(ptr, VT, comp_n, chunk):
         groups[g, 6] = o_size
         o_size += groups[g, 8] * groups[g, 3]
     OG = np.empty(o_size)
-    new_slot = np.empty(VT.shape[1], dtype=np.int64)
+    new_slot = np.empty(W.shape[0], dtype=np.int64)
     for g in range(n_groups):
         c, k0, nk, R, row0, v0, o0, q0, _ = groups[g]
         nc = comp_n[c]
@@ -198,6 +198,47 @@ def group_product_t(groups, V, comp_s, comp_n, z, work, out):
         a, nc = comp_s[c], comp_n[c]
         T = work[: nk * nc].reshape(nk, nc)
         np.dot(z[row0 : row0 + R * nk].reshape(R, nk).T, V[v0 : v0 + R * nc].reshape(R, nc), T)
+        for k in range(nk):
+            for i in range(nc):
+                out[k0 + k, a + i] += T[k, i]
+
+
+@nb.njit(**_JIT)
+def group_product_t_sum(groups, V, comp_s, comp_n, z, y, work, work2, out):
+    """``out = G^T (z + y)`` without forming ``z + y`` (one pass over both)."""
+    out[:] = 0.0
+    for g in range(groups.shape[0]):
+        c, k0, nk, R, row0, v0 = groups[g, :6]
+        a, nc = comp_s[c], comp_n[c]
+        for q in range(R * nk):
+            work[q] = z[row0 + q] + y[row0 + q]
+        Z = work[: R * nk].reshape(R, nk)
+        T = work2[: nk * nc].reshape(nk, nc)
+        np.dot(Z.T, V[v0 : v0 + R * nc].reshape(R, nc), T)
+        for k in range(nk):
+            for i in range(nc):
+                out[k0 + k, a + i] += T[k, i]
+
+
+@nb.njit(**_JIT)
+def centering_product(groups, V, comp_s, comp_n, dsdz, scaled, sigma_mu, correction, work,
+                      work2, out):
+    """Mehrotra's corrector: ``e = (σμ - ds dz) / scaled``, ``correction += e``, ``out = G^T e``.
+
+    One pass over the rows; ``e`` lives only in the per-group workspace.
+    """
+    out[:] = 0.0
+    for g in range(groups.shape[0]):
+        c, k0, nk, R, row0, v0 = groups[g, :6]
+        a, nc = comp_s[c], comp_n[c]
+        for q in range(R * nk):
+            r = row0 + q
+            e = (sigma_mu - dsdz[r]) / scaled[r]
+            correction[r] += e
+            work[q] = e
+        Z = work[: R * nk].reshape(R, nk)
+        T = work2[: nk * nc].reshape(nk, nc)
+        np.dot(Z.T, V[v0 : v0 + R * nc].reshape(R, nc), T)
         for k in range(nk):
             for i in range(nc):
                 out[k0 + k, a + i] += T[k, i]
@@ -381,48 +422,48 @@ def factor(H, p_knot, p_i, p_j, p_val, d, comp_s, comp_n, groups, OG, pair_i, pa
 
 
 @nb.njit(**_JIT)
-def _block_solve(H, comp_s, comp_m, comp_e, v, from_link):
+def _block_solve(H, comp_s, comp_m, comp_e, v, from_link, chunk):
     """``v <- H^-1 v`` for every knot, vectorized over knots (``v`` is (b, N)).
 
     With ``from_link`` the right-hand side is zero on the non-link variables (before
-    ``comp_m``), so the forward pass starts there.
+    ``comp_m``), so the forward pass starts there. ``chunk`` knots at a time (cache).
     """
     N = H.shape[2]
-    for c in range(comp_s.shape[0]):
-        s, e = comp_s[c], comp_e[c]
-        first = comp_m[c] if from_link else s
-        for i in range(first, e):
-            for t in range(first, i):
-                for k in range(N):
-                    v[i, k] -= H[i, t, k] * v[t, k]
-            for k in range(N):
-                v[i, k] /= H[i, i, k]
-        for i in range(e - 1, s - 1, -1):
-            for k in range(N):
-                v[i, k] /= H[i, i, k]
-            for t in range(s, i):
-                for k in range(N):
-                    v[t, k] -= H[i, t, k] * v[i, k]
+    for start in range(0, N, chunk):
+        lo, hi = np.uint64(start), np.uint64(min(start + chunk, N))  # unsigned: vectorizes
+        for c in range(comp_s.shape[0]):
+            s, e = comp_s[c], comp_e[c]
+            first = comp_m[c] if from_link else s
+            for i in range(first, e):
+                for t in range(first, i):
+                    for k in range(lo, hi):
+                        v[i, k] -= H[i, t, k] * v[t, k]
+                for k in range(lo, hi):
+                    v[i, k] /= H[i, i, k]
+            for i in range(e - 1, s - 1, -1):
+                for k in range(lo, hi):
+                    v[i, k] /= H[i, i, k]
+                for t in range(s, i):
+                    for k in range(lo, hi):
+                        v[t, k] -= H[i, t, k] * v[i, k]
 
 
 @nb.njit(**_JIT)
 def kkt_solve(H, comp_s, comp_m, comp_e, link_pos, em_idx, em_val, ep_idx, ep_val, Sd, C, fixed,
-              rx_in, ry, dx_out, dy):
+              rx_in, ry, dx_out, dy, chunk, v, dx, t):
     """Solve ``[H A^T; A -δI] [dx; dy] = [rx; ry]`` with the factors of :func:`factor`.
 
     ``rx_in`` and ``dx_out`` are (N, b) (knot-major, the variables' order; zero steps on the
-    ``fixed`` variables), ``ry`` and ``dy`` (links, nE). Internally knot index last.
+    ``fixed`` variables), ``ry`` and ``dy`` (links, nE). Internally knot index last: ``v``
+    and ``dx`` (b, N) and ``t`` (links, nE) are workspace (allocated once a structure).
     """
     N, b = rx_in.shape
     n_links, nE = ry.shape
     n_terms = em_idx.shape[1]
-    v = np.empty((b, N))
     for k in range(N):
         for i in range(b):
             v[i, k] = 0.0 if fixed[k, i] else rx_in[k, i]
-    dx = np.empty((b, N))
-    _block_solve(H, comp_s, comp_m, comp_e, v, False)
-    t = np.empty((n_links, nE))
+    _block_solve(H, comp_s, comp_m, comp_e, v, False, chunk)
     for i in range(nE):
         for link in range(n_links):
             t[link, i] = -ry[link, i]
@@ -460,7 +501,7 @@ def kkt_solve(H, comp_s, comp_m, comp_e, link_pos, em_idx, em_val, ep_idx, ep_va
                 y = dy[link, i]
                 dx[pm, link] -= em_val[i, a, link] * y
                 dx[pp, link + 1] -= ep_val[i, a, link] * y
-    _block_solve(H, comp_s, comp_m, comp_e, dx, True)
+    _block_solve(H, comp_s, comp_m, comp_e, dx, True, chunk)
     for k in range(N):
         for i in range(b):
             dx_out[k, i] = dx[i, k] + v[i, k]
@@ -505,8 +546,8 @@ def row_layout(indptr, indices, data, n_rows, bound_cols, bound_vals, b, N, knot
     """Rows sorted by (component, knot), scaled to unit max-norm, coefficients column-major.
 
     G comes in CSR. Returns ``(ptr (n_components, N + 1), order (sorted slot -> row),
-    VT (nc_max, rows))``: row q of component c has its coefficients on the component's
-    variables in ``VT[:, q]``; :func:`templates` groups them.
+    W (rows, nc_max))``: row q of component c has its coefficients on the component's
+    variables in ``W[q]``; :func:`templates` groups them.
     """
     m = knot.shape[0]
     comp = np.full(m, -1, dtype=np.int64)
@@ -533,20 +574,64 @@ def row_layout(indptr, indices, data, n_rows, bound_cols, bound_vals, b, N, knot
         slot[r] = fill[g]
         order[fill[g]] = r
         fill[g] += 1
-    VT = np.zeros((nc_max, m))
+    W = np.zeros((m, nc_max))
     for r in range(n_rows):
         q = slot[r]
         base = comp_s[comp[r]]
         for p in range(indptr[r], indptr[r + 1]):
             if data[p] != 0.0:
-                VT[position[indices[p] % b] - base, q] = data[p] / largest[r]
+                W[q, position[indices[p] % b] - base] = data[p] / largest[r]
     for t in range(bound_cols.shape[0]):
         r = n_rows + t
-        VT[position[bound_cols[t] % b] - comp_s[comp[r]], slot[r]] = bound_vals[t]
-    return ptr, order, VT
+        W[slot[r], position[bound_cols[t] % b] - comp_s[comp[r]]] = bound_vals[t]
+    return ptr, order, W
 
 
 # ---------------------------------------------------------------------------- interior point
+@nb.njit(**_JIT)
+def _boundary_step(s, z, rg, d, g_dx, correction, delta_in):
+    """Largest step (at most 1) keeping ``s + α ds, z + α dz >= 0``.
+
+    ``dz = d G dx + correction``, ``ds = -rg - G dx + δ_in dz`` (computed, not stored).
+    """
+    step = 1.0
+    for i in range(s.shape[0]):
+        zi = d[i] * g_dx[i] + correction[i]
+        si = -rg[i] - g_dx[i] + delta_in * zi
+        if si < 0.0:
+            step = min(step, -s[i] / si)
+        if zi < 0.0:
+            step = min(step, -z[i] / zi)
+    return step
+
+
+@nb.njit(**_JIT)
+def affine_step(s, z, rg, d, g_dx, correction, delta_in, dsdz):
+    """Predictor (affine-scaling) direction in one pass over the rows.
+
+    Stores ``ds dz`` (for the corrector) and returns ``(α, (s + α ds)^T (z + α dz))``, the step
+    to the boundary and the complementarity after it, from the sums of ``s z``, ``s dz + z ds``
+    and ``ds dz``.
+    """
+    step = 1.0
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    for i in range(s.shape[0]):
+        zi = d[i] * g_dx[i] + correction[i]
+        si = -rg[i] - g_dx[i] + delta_in * zi
+        if si < 0.0:
+            step = min(step, -s[i] / si)
+        if zi < 0.0:
+            step = min(step, -z[i] / zi)
+        p = si * zi
+        dsdz[i] = p
+        s0 += s[i] * z[i]
+        s1 += s[i] * zi + z[i] * si
+        s2 += p
+    return step, s0 + step * s1 + step * step * s2
+
+
 @nb.njit(**_JIT)
 def inequality_terms(s, z, g_x, h, row_norm, delta_in, rg, scaled, d, correction):
     """One pass over the rows of G: residual, scaling and the predictor's correction.
@@ -559,68 +644,46 @@ def inequality_terms(s, z, g_x, h, row_norm, delta_in, rg, scaled, d, correction
     worst = 0.0
     largest = 0.0
     for i in range(s.shape[0]):
-        r = g_x[i] + s[i] - h[i]
-        rg[i] = r
-        sz += s[i] * z[i]
-        worst = max(worst, abs(r) * row_norm[i])
-        largest = max(largest, abs(g_x[i]) * row_norm[i], abs(h[i]) * row_norm[i])
-        sc = s[i] + delta_in * z[i]
-        scaled[i] = sc
-        d[i] = z[i] / sc
-        correction[i] = (z[i] * r - s[i] * z[i]) / sc
+        sz, worst, largest = _row_terms(i, s, z, g_x, h, row_norm, delta_in, rg, scaled, d,
+                                        correction, sz, worst, largest)
+    return sz, worst, largest
+
+
+@nb.njit(**_JIT, inline="always")
+def _row_terms(i, s, z, g_x, h, row_norm, delta_in, rg, scaled, d, correction, sz, worst,
+               largest):
+    r = g_x[i] + s[i] - h[i]
+    rg[i] = r
+    sz += s[i] * z[i]
+    worst = max(worst, abs(r) * row_norm[i])
+    largest = max(largest, abs(g_x[i]) * row_norm[i], abs(h[i]) * row_norm[i])
+    sc = s[i] + delta_in * z[i]
+    scaled[i] = sc
+    d[i] = z[i] / sc
+    correction[i] = (z[i] * r - s[i] * z[i]) / sc
     return sz, worst, largest
 
 
 @nb.njit(**_JIT)
-def _directions(s, z, rg, d, g_dx, correction, delta_in, ds, dz):
-    """``dz = d G dx + correction``, ``ds = -rg - G dx + δ_in dz``.
+def take_step(s, z, g_x, rg, d, g_dx, correction, delta_in, fraction, h, row_norm, scaled):
+    """Corrector step: ``fraction`` of the way to the boundary; update s, z, G x.
 
-    Returns the step to the boundary of ``s, z >= 0`` (at most 1).
+    The same pass computes the next iteration's :func:`inequality_terms` (overwriting ``rg``,
+    ``scaled``, ``d``, ``correction``). Returns ``(α, s^T z, max |rg|, max(|G x|, |h|))``.
     """
-    step = 1.0
+    step = min(1.0, fraction * _boundary_step(s, z, rg, d, g_dx, correction, delta_in))
+    sz = 0.0
+    worst = 0.0
+    largest = 0.0
     for i in range(s.shape[0]):
         zi = d[i] * g_dx[i] + correction[i]
         si = -rg[i] - g_dx[i] + delta_in * zi
-        dz[i] = zi
-        ds[i] = si
-        if si < 0.0:
-            step = min(step, -s[i] / si)
-        if zi < 0.0:
-            step = min(step, -z[i] / zi)
-    return step
-
-
-@nb.njit(**_JIT)
-def affine_step(s, z, rg, d, g_dx, correction, delta_in, ds, dz):
-    """Predictor direction (:func:`_directions`).
-
-    Returns ``(step to the boundary, complementarity after that step)``.
-    """
-    step = _directions(s, z, rg, d, g_dx, correction, delta_in, ds, dz)
-    gap = 0.0
-    for i in range(s.shape[0]):
-        gap += (s[i] + step * ds[i]) * (z[i] + step * dz[i])
-    return step, gap
-
-
-@nb.njit(**_JIT)
-def centering(ds, dz, scaled, sigma_mu, correction, extra):
-    """Corrector: ``extra = (σμ - ds dz) / scaled`` and ``correction += extra``."""
-    for i in range(ds.shape[0]):
-        e = (sigma_mu - ds[i] * dz[i]) / scaled[i]
-        extra[i] = e
-        correction[i] += e
-
-
-@nb.njit(**_JIT)
-def take_step(s, z, g_x, rg, d, g_dx, correction, delta_in, fraction, ds, dz):
-    """Corrector direction, step ``fraction`` of the way to the boundary, update s, z, G x."""
-    step = min(1.0, fraction * _directions(s, z, rg, d, g_dx, correction, delta_in, ds, dz))
-    for i in range(s.shape[0]):
-        s[i] += step * ds[i]
-        z[i] += step * dz[i]
+        s[i] += step * si
+        z[i] += step * zi
         g_x[i] += step * g_dx[i]
-    return step
+        sz, worst, largest = _row_terms(i, s, z, g_x, h, row_norm, delta_in, rg, scaled, d,
+                                        correction, sz, worst, largest)
+    return step, sz, worst, largest
 
 
 @nb.njit(**_JIT)
