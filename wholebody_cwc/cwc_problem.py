@@ -58,6 +58,51 @@ def _stacked_rows(counts: np.ndarray, group: np.ndarray) -> tuple[np.ndarray, np
     return knots, starts[group[knots]] + local
 
 
+def _tiled_csr(
+    group: np.ndarray, counts: np.ndarray, values: np.ndarray, offsets: np.ndarray,
+    block: int, n_columns: int, rhs: np.ndarray,
+) -> tuple[sp.csr_matrix, np.ndarray]:
+    """Rows of every knot from per-group row blocks, tiled over runs of knots (knot-major).
+
+    Knot i gets the ``counts[group[i]]`` rows of group ``group[i]`` (stacked in group order in
+    ``values`` (rows, width) with column ``knot * block + offsets``, offsets (width,) or
+    (rows, width)); zeros are dropped once per group. One broadcast a run of consecutive knots
+    of the same group (e.g. a contact phase), no per-entry index arithmetic.
+
+    Returns ``(matrix, right-hand side of every row)``.
+    """
+    offsets = np.broadcast_to(offsets, values.shape)
+    first_row = np.concatenate([[0], np.cumsum(counts)])
+    change = np.flatnonzero(np.diff(group)) + 1
+    runs = list(zip(np.concatenate([[0], change]), np.concatenate([change, [len(group)]]),
+                    strict=True))
+    patterns = {}
+    for j in np.unique(group):
+        rows = slice(first_row[j], first_row[j + 1])
+        nonzero = values[rows] != 0.0
+        patterns[j] = (values[rows][nonzero], offsets[rows][nonzero].astype(np.int32),
+                       nonzero.sum(axis=1), rhs[rows])
+    n_rows = int(counts[group].sum())
+    nnz = sum((k1 - k0) * len(patterns[group[k0]][0]) for k0, k1 in runs)
+    data, indices = np.empty(nnz), np.empty(nnz, dtype=np.int32)
+    row_nnz, right = np.empty(n_rows, dtype=np.int32), np.empty(n_rows)
+    entry = row = 0
+    for k0, k1 in runs:  # written in place, knot-major: no temporaries of the matrix's size
+        d, c, w, r = patterns[group[k0]]
+        nk = k1 - k0
+        data[entry : entry + nk * len(d)].reshape(nk, len(d))[:] = d
+        block_columns = indices[entry : entry + nk * len(d)].reshape(nk, len(d))
+        np.add(c, (block * np.arange(k0, k1, dtype=np.int32))[:, None], out=block_columns)
+        row_nnz[row : row + nk * len(w)].reshape(nk, len(w))[:] = w
+        right[row : row + nk * len(r)].reshape(nk, len(r))[:] = r
+        entry += nk * len(d)
+        row += nk * len(w)
+    indptr = np.zeros(n_rows + 1, dtype=np.int32)
+    np.cumsum(row_nnz, out=indptr[1:])
+    matrix = sp.csr_matrix((data, indices, indptr), (n_rows, n_columns))
+    return matrix, right
+
+
 def _fixed_width_csr(col: np.ndarray, val: np.ndarray, n_columns: int) -> sp.csr_matrix:
     """CSR matrix whose row i has the non-zero entries of ``val[i]`` at columns ``col[i]``."""
     keep = val != 0.0
@@ -341,9 +386,9 @@ class CwcProblem:
         )
 
     def _margin_groups(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """ā (eq. 8) once for every distinct (phase, p_w), and how rows gather from it.
+        """ā (eq. 8) once for every distinct (phase, p_w).
 
-        Returns ``(knot of every margin row, index of every row in the stack, stacked ā (·, 6))``.
+        Returns ``(group of every knot, rows of every group, stacked ā (rows, 6))``.
         """
         phase = self.schedule.phase_of_knot
         keys, group = np.unique(
@@ -361,8 +406,7 @@ class CwcProblem:
         transformed = np.hstack([a[:, :3] + cross, t])
         q_inverse = np.linalg.inv(self.disturbance_norm)
         scale = np.sqrt(((transformed @ q_inverse) * transformed).sum(axis=1))
-        knots, picked = _stacked_rows(counts, group.ravel())
-        return knots, picked, -a / scale[:, None]
+        return group.ravel(), counts, -a / scale[:, None]
 
     def margin_vectors_per_row(self) -> tuple[np.ndarray, np.ndarray]:
         """(knot of every margin row, ā of every row (rows, 6)), eq. 8, vectorized over rows.
@@ -370,25 +414,24 @@ class CwcProblem:
         ā depends on the knot's phase (its facets) and disturbance point only: it is computed
         once for every distinct (phase, p_w), then gathered row by row.
         """
-        knots, picked, abar = self._margin_groups()
+        group, counts, abar = self._margin_groups()
+        knots, picked = _stacked_rows(counts, group)
         return knots, abar[picked]
 
     def _margin_rows(self):
         """Eq. 10: ``ε - ā_f.(m r̈) - ā_τ.(k̇_O + (m g) × ... r) <= -m ā_f.g`` per facet."""
-        knots, picked, abar = self._margin_groups()
+        group, counts, abar = self._margin_groups()
         m, weight = self.mass, self.mass * self.gravity
         # wrench = [m r̈ - m g ; k̇_O - r × m g] and -r × (m g) = skew(m g) r, so the row is
         # ε - m ā_f.r̈ - ā_τ.k̇_O - ā_τ.(skew(m g) r) <= -m ā_f.g, and
         # -ā_τ.(skew(m g) r) = (skew(m g) ā_τ).r because skew(m g)^T = -skew(m g).
-        # Coefficients once per (phase, p_w), gathered row by row; columns knot * block + offset
+        # Coefficients once per (phase, p_w), tiled over its knots
         values = np.hstack([
             np.ones((len(abar), 1)), -m * abar[:, :3], -abar[:, 3:], abar[:, 3:] @ skew(weight).T,
         ])
         offsets = np.concatenate([[EPS], RDD + np.arange(3), KD + np.arange(3), R + np.arange(3)])
-        col = self.index(0, knots)[:, None] + offsets
-        matrix = _fixed_width_csr(col, values[picked], self.n_variables)
-        rhs = (-m * abar[:, :3] @ self.gravity)[picked]
-        return matrix, rhs
+        return _tiled_csr(group, counts, values, offsets, self.block, self.n_variables,
+                          -m * abar[:, :3] @ self.gravity)
 
     def _ellipsoid_cones(self):
         """Eqs. 19 and 22 as second-order cones ``g - F x ∈ SOC(4)``, 5 a knot (+ 8 rows).
@@ -473,47 +516,34 @@ class CwcProblem:
     def _margin_floor_rows(self):
         """Relaxed eq. 4: ``-ε[i] - σ_ε[i] <= -ε_min`` (only with ``relax=True``)."""
         n = self.n_knots
-        rows = np.repeat(np.arange(n), 2)
-        cols = np.stack([self.index(EPS), self.index(self._eps_slack)], axis=1).ravel()
-        matrix = sp.csc_matrix((-np.ones(2 * n), (rows, cols)), (n, self.n_variables))
-        return matrix, np.full(n, -self.margin_lower_bound)
+        columns = np.stack([self.index(EPS), self.index(self._eps_slack)], axis=1)
+        return _fixed_width_csr(columns, -np.ones((n, 2)), self.n_variables), np.full(
+            n, -self.margin_lower_bound
+        )
 
     def _region_rows(self):
         """Eq. 14: ``A_r r[i] <= b_r`` for the region of every knot's phase."""
-        phase = self.schedule.phase_of_knot
+        a = np.vstack([region.A for region in self.regions])
+        b = np.concatenate([region.b for region in self.regions])
         counts = np.array([len(region.b) for region in self.regions])
-        knots, picked = _stacked_rows(counts, phase)
-        a_all = np.vstack([region.A for region in self.regions])
-        b_all = np.concatenate([region.b for region in self.regions])
-        a, b = a_all[picked], b_all[picked]
-        col = self.index(R, knots)[:, None] + np.arange(3)
-        val = a
+        offsets = R + np.arange(3)
         if self.relax:  # A r - σ_r ||A_row|| <= b
-            col = np.hstack([col, self.index(self._region_slack, knots)[:, None]])
-            val = np.hstack([val, -np.linalg.norm(a, axis=1, keepdims=True)])
-        matrix = _fixed_width_csr(col, val, self.n_variables)
-        self._region_knots = knots
-        return matrix, b
+            a = np.hstack([a, -np.linalg.norm(a, axis=1, keepdims=True)])
+            offsets = np.append(offsets, self._region_slack)
+        return _tiled_csr(self.schedule.phase_of_knot, counts, a, offsets, self.block,
+                          self.n_variables, b)
 
     def _momentum_rows_vertices(self):
         """Eq. 18 literally: ``α.k_O - m α.(v_j × ṙ) - s <= 0`` for 8 α and every vertex v_j."""
-        phase = self.schedule.phase_of_knot
         counts = np.array([len(region.vertices) for region in self.regions]) * len(SIGNS)
-        knots, picked = _stacked_rows(counts, phase)
-        per_phase = [np.repeat(region.vertices, len(SIGNS), axis=0) for region in self.regions]
-        signs_phase = [np.tile(SIGNS, (len(region.vertices), 1)) for region in self.regions]
-        vertex = np.vstack(per_phase)[picked]
-        alpha = np.vstack(signs_phase)[picked]
+        vertex = np.vstack([np.repeat(region.vertices, len(SIGNS), axis=0)
+                            for region in self.regions])
+        alpha = np.vstack([np.tile(SIGNS, (len(region.vertices), 1)) for region in self.regions])
         # α.(v × ṙ) = ṙ.(α × v), so the ṙ coefficient of -m α.(v × ṙ) is m (v × α)
-        col = np.hstack(
-            [
-                self.index(K, knots)[:, None] + np.arange(3),
-                self.index(RD, knots)[:, None] + np.arange(3),
-                self.index(S, knots)[:, None],
-            ]
-        )
-        val = np.hstack([alpha, self.mass * np.cross(vertex, alpha), -np.ones((len(knots), 1))])
-        return _fixed_width_csr(col, val, self.n_variables), np.zeros(len(knots))
+        values = np.hstack([alpha, self.mass * np.cross(vertex, alpha), -np.ones((len(alpha), 1))])
+        offsets = np.concatenate([K + np.arange(3), RD + np.arange(3), [S]])
+        return _tiled_csr(self.schedule.phase_of_knot, counts, values, offsets, self.block,
+                          self.n_variables, np.zeros(len(alpha)))
 
     def _momentum_rows_box(self):
         """Eq. 18 reduced exactly for an axis-aligned box (centre c, half sizes h).
@@ -588,9 +618,15 @@ class CwcProblem:
             self.boundary = boundary
         if weights is not None:
             self.weights = weights
-            diagonal = np.zeros(self.n_variables)
-            diagonal[self._rdd] = 2.0 * weights.com_acceleration
-            self.P = sp.diags(diagonal).tocsc()
+            # diagonal, on r̈ only: CSC directly (one entry in each r̈ column)
+            value = 2.0 * weights.com_acceleration
+            columns = np.sort(self._rdd) if value != 0.0 else np.zeros(0, dtype=int)
+            indptr = np.zeros(self.n_variables + 1, dtype=np.int32)
+            indptr[columns + 1] = 1
+            self.P = sp.csc_matrix(
+                (np.full(len(columns), value), columns.astype(np.int32), np.cumsum(indptr)),
+                (self.n_variables, self.n_variables),
+            )
             self.c = np.zeros(self.n_variables)
             self.c[self.index(EPS)] = -weights.margin
             self.c[self.index(S)] = weights.momentum
