@@ -39,27 +39,70 @@ def machine_info() -> dict:
     }
 
 
-def _run_backend(case: str, planner: CwcPlanner, boundary, solver: str, repeat: int) -> dict:
-    solve, build, plan = [], [], None
-    for _ in range(repeat):
-        planner._problems.clear()  # measure the build too
-        plan = planner.plan(boundary, solver=solver)
-        solve.append(plan.solver["solve_time_s"])
-        build.append(plan.solver["build_time_s"])  # QP assembly (eqs. 10-18, 23)
+def _failed_row(case: str, solver: str, knots: int, error: Exception) -> dict:
+    """A failing backend is a result, not a crash."""
     return {
         "case": case,
         "solver": solver,
-        "knots": plan.n_knots,
-        "n_variables": plan.solver["n_variables"],
-        "n_paper_variables": plan.solver["n_paper_variables"],
-        "n_constraints": plan.solver["n_constraints"],
-        "build_time_s": statistics.median(build),
-        "solve_time_s": statistics.median(solve),
-        "iterations": plan.solver["iterations"],
-        "objective": plan.solver["objective"],
-        "status": plan.solver["status"],
-        "runs": repeat,
+        "knots": knots,
+        "n_variables": None,
+        "n_constraints": None,
+        "build_time_s": None,
+        "solve_time_s": None,
+        "objective": None,
+        "status": f"error: {error}",
     }
+
+
+def _run_interleaved(runs: list[tuple], repeat: int, bar) -> list[dict]:
+    """Time several (case, planner, boundary, solver) runs in ``repeat`` interleaved rounds.
+
+    Round r runs every entry once before round r + 1 starts, so that a slow minute of this
+    shared machine affects every entry of the group alike (a ratio between two rows of the
+    group, e.g. time(4000) / time(500), then compares like with like). Each plan rebuilds its
+    QP (``build_time_s``); the medians over the rounds are reported. ProxSuite (~100 s) runs
+    once.
+    """
+    samples = [([], []) for _ in runs]
+    plans: list = [None] * len(runs)
+    errors: list = [None] * len(runs)
+    for round_ in range(repeat):
+        for i, (case, planner, boundary, solver) in enumerate(runs):
+            if errors[i] is not None or (solver == "proxsuite" and round_ > 0):
+                continue
+            bar.set_postfix_str(f"{case} {solver} (round {round_ + 1}/{repeat})")
+            planner._problems.clear()  # measure the build too
+            try:
+                plan = planner.plan(boundary, solver=solver)
+            except Exception as error:  # noqa: BLE001 - reported in the table
+                errors[i] = error
+                continue
+            plans[i] = plan
+            samples[i][0].append(plan.solver["solve_time_s"])
+            samples[i][1].append(plan.solver["build_time_s"])  # QP assembly (eqs. 10-18, 23)
+            bar.update(1)
+    rows = []
+    for (case, planner, _, solver), plan, error, (solve, build) in zip(
+        runs, plans, errors, samples, strict=True
+    ):
+        if error is not None:
+            rows.append(_failed_row(case, solver, planner.schedule.n_knots, error))
+            continue
+        rows.append({
+            "case": case,
+            "solver": solver,
+            "knots": plan.n_knots,
+            "n_variables": plan.solver["n_variables"],
+            "n_paper_variables": plan.solver["n_paper_variables"],
+            "n_constraints": plan.solver["n_constraints"],
+            "build_time_s": statistics.median(build),
+            "solve_time_s": statistics.median(solve),
+            "iterations": plan.solver["iterations"],
+            "objective": plan.solver["objective"],
+            "status": plan.solver["status"],
+            "runs": len(solve),
+        })
+    return rows
 
 
 def _run_cvxpy(case: str, plan_dict: dict, repeat: int) -> dict:
@@ -90,61 +133,51 @@ def run_benchmarks(
     cvxpy: bool = True,
     progress: bool = True,
 ) -> dict:
-    """Run every benchmark case; returns ``{"machine": ..., "rows": [...]}``."""
+    """Run every benchmark case; returns ``{"machine": ..., "rows": [...]}``.
+
+    Rows that are compared with each other are timed in interleaved rounds
+    (:func:`_run_interleaved`): the backends on paper-flat, and each solver's scaling sweep.
+    """
     from tqdm import tqdm
 
     robot = Humanoid.from_name("talos")
     weights = CwcWeights()
     scenario = paper_flat(robot)
-    # (case, region, solver): the paper's QP and SOCP on paper-flat, then the scaling sweep
-    tasks = [("paper-flat", "paper-box", solver) for solver in solvers]
-    if cvxpy:
-        tasks.append(("paper-flat", "paper-box", "cvxpy-clarabel"))
-    tasks.append(("paper-flat-ellipsoid", "paper-ellipsoid", "clarabel"))
-    if cvxpy:
-        tasks.append(("paper-flat-ellipsoid", "paper-ellipsoid", "cvxpy-clarabel"))
-    tasks += [(f"scaling-{n}", "paper-box", DEFAULT_SOLVER) for n in scaling]
+
+    def planner_for(schedule, region):
+        return CwcPlanner(schedule, robot.mass, robot.name, regions=region,
+                          nominal_com_height=robot.nominal_com_height)
+
+    flat = planner_for(scenario.schedule, "paper-box")
+    flat_boundary = BoundaryConditions(initial_com=scenario.initial_com)
+    ellipsoid = planner_for(scenario.schedule, "paper-ellipsoid")
+    sweep = {}
+    for n in scaling:
+        walk = scaling_walk(n, robot)
+        sweep[n] = (planner_for(walk.schedule, "paper-box"),
+                    BoundaryConditions(initial_com=walk.initial_com))
+    sweep_solvers = [DEFAULT_SOLVER]
     if "piqp" in solvers and DEFAULT_SOLVER != "piqp":  # the general sparse solver, to compare
-        tasks += [(f"scaling-{n}", "paper-box", "piqp") for n in scaling]
+        sweep_solvers.append("piqp")
+    groups = [
+        [("paper-flat", flat, flat_boundary, solver) for solver in solvers],
+        [("paper-flat-ellipsoid", ellipsoid, flat_boundary, "clarabel")],
+    ] + [
+        [(f"scaling-{n}", *sweep[n], solver) for n in scaling] for solver in sweep_solvers
+    ]
+    total = sum(1 if run[3] == "proxsuite" else repeat for group in groups for run in group)
+    bar = tqdm(total=total + 2 * cvxpy, desc="bench", disable=not progress)
     rows = []
-    references: dict[str, dict] = {}
-    bar = tqdm(tasks, desc="bench", disable=not progress)
-    for case, region, solver in bar:
-        bar.set_postfix_str(f"{case} {solver}")
-        if case.startswith("paper-flat"):
-            schedule, initial = scenario.schedule, scenario.initial_com
-        else:
-            walk = scaling_walk(int(case.split("-")[1]), robot)
-            schedule, initial = walk.schedule, walk.initial_com
-        planner = CwcPlanner(
-            schedule,
-            robot.mass,
-            robot.name,
-            regions=region,
-            nominal_com_height=robot.nominal_com_height,
-        )
-        boundary = BoundaryConditions(initial_com=initial)
-        if solver == "cvxpy-clarabel":
-            if case not in references:
-                references[case] = planner.plan(boundary, weights).to_dict()
-            rows.append(_run_cvxpy(case, references[case], repeat))
-            continue
-        runs = 1 if solver == "proxsuite" else repeat
-        try:
-            row = _run_backend(case, planner, boundary, solver, runs)
-        except Exception as error:  # a failing backend is a result, not a crash
-            row = {
-                "case": case,
-                "solver": solver,
-                "knots": schedule.n_knots,
-                "n_variables": None,
-                "n_constraints": None,
-                "build_time_s": None,
-                "solve_time_s": None,
-                "objective": None,
-                "status": f"error: {error}",
-            }
-        rows.append(row)
+    for group in groups:
+        rows += _run_interleaved(group, repeat, bar)
+        if cvxpy and group[0][0].startswith("paper-flat"):
+            # the same problem modelled in cvxpy (what a researcher would otherwise write)
+            case, planner, boundary, _ = group[0]
+            bar.set_postfix_str(f"{case} cvxpy-clarabel")
+            reference = planner.plan(boundary, weights).to_dict()
+            rows.append(_run_cvxpy(case, reference, repeat))
+            bar.update(1)
+    bar.close()
     return {"machine": machine_info(), "rows": rows}
 
 
