@@ -253,6 +253,9 @@ class KnotBandedQp:
         self.Sd = np.zeros((N - 1, nE, nE))
         self.C = np.zeros((N - 1, nE, nE))
         self._kkt_work = (np.empty((b, N)), np.empty((b, N)), np.empty((N - 1, nE)))
+        # (dx, dy, G dx) of the interior point's current direction, and a refinement step
+        self.step_buffers = (np.empty(n), np.empty((N - 1) * nE), np.empty(m))
+        self.refinement_buffers = (np.empty(n), np.empty((N - 1) * nE))
         self.nE, self.nL, self.m = nE, nL, m
 
     def original(self, x: np.ndarray) -> np.ndarray:
@@ -273,31 +276,31 @@ class KnotBandedQp:
             self.pad_t, self.Sd, self.C, floor, CHUNK,
         )
 
-    def g_times(self, x: np.ndarray) -> np.ndarray:
-        """``G x`` (permuted variables, scaled rows) from the row templates."""
-        out = np.empty(self.m)
+    def g_times(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """``G x`` (permuted variables, scaled rows) from the row templates (into ``out``)."""
+        out = np.empty(self.m) if out is None else out
         kernels.group_product(self.groups, self.V, self.comp_s, self.comp_n,
                               x.reshape(self.N, self.b), self.work, out)
         return out
 
-    def gt_times(self, z: np.ndarray) -> np.ndarray:
-        """``G^T z`` from the row templates."""
-        out = np.empty(self.n)
+    def gt_times(self, z: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """``G^T z`` from the row templates (into ``out``)."""
+        out = np.empty(self.n) if out is None else out
         kernels.group_product_t(self.groups, self.V, self.comp_s, self.comp_n, z, self.work,
                                 out.reshape(self.N, self.b))
         return out
 
-    def gt_times_sum(self, z: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """``G^T (z + y)`` without forming the sum."""
-        out = np.empty(self.n)
+    def gt_times_sum(self, z: np.ndarray, y: np.ndarray, out: np.ndarray | None = None):
+        """``G^T (z + y)`` without forming the sum (into ``out``)."""
+        out = np.empty(self.n) if out is None else out
         kernels.group_product_t_sum(self.groups, self.V, self.comp_s, self.comp_n, z, y,
                                     self.work, self.work2, out.reshape(self.N, self.b))
         return out
 
     def gt_centering(self, dsdz: np.ndarray, scaled: np.ndarray, sigma_mu: float,
-                     correction: np.ndarray) -> np.ndarray:
+                     correction: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """``G^T e``, Mehrotra's corrector ``e = (σμ - ds dz) / scaled`` added to correction."""
-        out = np.empty(self.n)
+        out = np.empty(self.n) if out is None else out
         kernels.centering_product(self.groups, self.V, self.comp_s, self.comp_n, dsdz, scaled,
                                   sigma_mu, correction, self.work, self.work2,
                                   out.reshape(self.N, self.b))
@@ -317,10 +320,12 @@ class KnotBandedQp:
         flat = [np.concatenate([v.ravel() for v in x]) for x in (vals, rows, cols)]
         return sp.csr_matrix((flat[0], (flat[1], flat[2])), (self.m, self.n))
 
-    def kkt(self, rx: np.ndarray, ry: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Solve the factored KKT system for right-hand sides ``rx`` (n,) and ``ry``."""
-        dx = np.empty(self.n)
-        dy = np.empty(ry.shape[0])
+    def kkt(self, rx: np.ndarray, ry: np.ndarray, out=None) -> tuple[np.ndarray, np.ndarray]:
+        """Solve the factored KKT system for right-hand sides ``rx`` (n,) and ``ry``.
+
+        ``out = (dx, dy)`` receives the solution (new arrays by default).
+        """
+        dx, dy = (np.empty(self.n), np.empty(ry.shape[0])) if out is None else out
         kernels.kkt_solve(
             self.H, self.comp_s, self.comp_m, self.comp_e, self.link_pos, self.em_idx, self.em_val,
             self.ep_idx, self.ep_val, self.Sd, self.C, self.fixed.reshape(self.N, self.b),
@@ -341,8 +346,8 @@ def _refined_kkt(qp: KnotBandedQp, d: np.ndarray, rx: np.ndarray, ry: np.ndarray
     Returns:
         ``(dx, dy, G dx)``.
     """
-    dx, dy = qp.kkt(rx, ry)
-    g_dx = qp.g_times(dx)
+    dx, dy = qp.kkt(rx, ry, qp.step_buffers[:2])
+    g_dx = qp.g_times(dx, qp.step_buffers[2])
     if dual_target is None and primal_target > 1e-6:
         return dx, dy, g_dx  # the solve's equality error (~1e-10) is far below the target
     for _ in range(max_steps):
@@ -354,10 +359,10 @@ def _refined_kkt(qp: KnotBandedQp, d: np.ndarray, rx: np.ndarray, ry: np.ndarray
             refine = refine or np.abs(r1).max() > dual_target
         if not refine:
             break
-        ex, ey = qp.kkt(r1, r2)
+        ex, ey = qp.kkt(r1, r2, qp.refinement_buffers)
         dx += ex
         dy += ey
-        g_dx = qp.g_times(dx)
+        g_dx = qp.g_times(dx, g_dx)
     return dx, dy, g_dx
 
 
@@ -394,7 +399,7 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
     sz = s @ z
     s, z = s + 0.5 * sz / z.sum(), z + 0.5 * sz / s.sum()
     rg, scaled, d, correction, dsdz = (np.empty(m) for _ in range(5))
-    rd = np.empty(qp.n)
+    rd, rx, work_n = np.empty(qp.n), np.empty(qp.n), np.empty(qp.n)
     dual = np.inf
     b_size = float(np.abs(b).max(initial=0.0))
     # then computed by take_step, in the same pass as the step
@@ -441,15 +446,20 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
         late = near and dual < 10.0 * tolerance * dual_scale
         dual_target = 0.5 * max(tolerance * dual_scale, dual) if late else None
         # predictor (affine scaling, rc = s z), then Mehrotra's corrector (rc = s z + ds dz - σμ)
-        if exact_dual:
-            rx = -rd - GT(correction)
-        else:
-            rx = -(p_x + c + a_y) - qp.gt_times_sum(z, correction)  # pinned: ignored by kkt()
-        dx, dy, g_dx = _refined_kkt(qp, d, rx, -rp, primal_target, None)
+        if exact_dual:  # rx = -rd - G^T correction
+            np.add(GT(correction, rx), rd, out=rx)
+        else:  # rx = -(Px + c + A^T y) - G^T (z + correction); pinned entries: ignored by kkt()
+            qp.gt_times_sum(z, correction, rx)
+            rx += p_x
+            rx += c
+            rx += a_y
+        np.negative(rx, out=rx)
+        np.negative(rp, out=rp)  # the equality right-hand side -(Ax - b)
+        dx, dy, g_dx = _refined_kkt(qp, d, rx, rp, primal_target, None)
         step, gap = kernels.affine_step(s, z, rg, d, g_dx, correction, delta_in, dsdz)
         sigma = (gap / m / mu) ** 3
-        rx -= qp.gt_centering(dsdz, scaled, sigma * mu, correction)
-        dx, dy, g_dx = _refined_kkt(qp, d, rx, -rp, primal_target, dual_target)
+        rx -= qp.gt_centering(dsdz, scaled, sigma * mu, correction, work_n)
+        dx, dy, g_dx = _refined_kkt(qp, d, rx, rp, primal_target, dual_target)
         step, sz, worst, size = kernels.take_step(s, z, g_x, rg, d, g_dx, correction, delta_in,
                                                   0.99, h, qp.row_norm, scaled)
         if verbose:
