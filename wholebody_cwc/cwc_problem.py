@@ -280,7 +280,7 @@ class CwcProblem:
         self.n_variables = n * self.block
         self._eps_slack = PAPER_VARIABLES_PER_KNOT + aux
         self._region_slack = self._eps_slack + 1
-        self._build_structure()
+        self._build_structure({name for name, _, _ in boundary.pinned()})
         self.update(boundary=boundary, weights=weights)
 
     # ------------------------------------------------------------------ indices
@@ -304,26 +304,28 @@ class CwcProblem:
         return self.n_variables - self.n_paper_variables
 
     # ------------------------------------------------------------------ assembly
-    def _build_structure(self) -> None:
+    def _build_structure(self, pinned: set[str]) -> None:
+        """Assemble A, b, G, h (the boundary rows of the ``pinned`` quantities only)."""
         equality = self._integration_rows()
-        boundary_rows = []
-        # boundary rows: value filled by update()
+        # boundary rows (one entry each; values filled by update()), then A in CSC
         self._boundary_slices = []
         row = equality.shape[0]
-        entries = []
+        columns = []
         for name, knot, offset in BOUNDARY_QUANTITIES:
-            idx = self.index(offset, [knot % self.n_knots])[0] + np.arange(3)
-            entries.append(idx)
-            self._boundary_slices.append((name, slice(row, row + 3)))
-            row += 3
-        if entries:
-            cols = np.concatenate(entries)
-            boundary_rows = sp.csc_matrix(
-                (np.ones(len(cols)), (np.arange(len(cols)), cols)), (len(cols), self.n_variables)
-            )
-            self.A = sp.vstack([equality, boundary_rows]).tocsc()
-        else:
-            self.A = equality.tocsc()
+            if name in pinned:
+                columns.append(self.index(offset, [knot % self.n_knots])[0] + np.arange(3))
+                self._boundary_slices.append((name, slice(row, row + 3)))
+                row += 3
+        columns = np.concatenate(columns).astype(np.int32) if columns else np.zeros(0, np.int32)
+        after = equality.indptr[-1] + 1 + np.arange(len(columns))  # one entry a boundary row
+        self.A = sp.csr_matrix(
+            (
+                np.concatenate([equality.data, np.ones(len(columns))]),
+                np.concatenate([equality.indices, columns]),
+                np.concatenate([equality.indptr, after]),
+            ),
+            (row, self.n_variables),
+        ).tocsc()
         self.b = np.zeros(self.A.shape[0])
 
         blocks = {"margin": self._margin_rows()}
@@ -354,34 +356,31 @@ class CwcProblem:
             self.x_lb[self.index(EPS)] = self.margin_lower_bound
         self._rdd = self.indices3(RDD).ravel()
 
-    def _integration_rows(self) -> sp.csc_matrix:
-        """Eq. 11 for i = 0..N-2: 9 rows an interval, all equal to 0."""
-        n, dt = self.n_knots, self.schedule.dt
-        i = np.arange(n - 1)
-        rows, cols, vals = [], [], []
-
-        def add(row, col, val):
-            rows.append(row)
-            cols.append(col)
-            vals.append(np.broadcast_to(val, row.shape))
-
+    def _integration_rows(self) -> sp.csr_matrix:
+        """Eq. 11 for i = 0..N-2: 9 rows an interval, all equal to 0 (CSR, fixed pattern)."""
+        n, dt = self.n_knots, np.asarray(self.schedule.dt, dtype=float)
+        ones = np.ones(n - 1)
+        entries = []  # (row in the interval, column offset from knot i, value per interval)
+        nxt = self.block  # the next knot's variables
         for axis in range(3):
-            base = 9 * i + axis
             # ṙ[i+1] - ṙ[i] - r̈[i+1] dt[i] = 0
-            add(base, self.index(RD, i + 1) + axis, 1.0)
-            add(base, self.index(RD, i) + axis, -1.0)
-            add(base, self.index(RDD, i + 1) + axis, -dt)
+            entries += [(axis, nxt + RD + axis, ones), (axis, RD + axis, -ones),
+                        (axis, nxt + RDD + axis, -dt)]
+        for axis in range(3):
             # r[i+1] - r[i] - (ṙ[i] + ṙ[i+1]) dt[i] / 2 = 0
-            add(base + 3, self.index(R, i + 1) + axis, 1.0)
-            add(base + 3, self.index(R, i) + axis, -1.0)
-            add(base + 3, self.index(RD, i) + axis, -0.5 * dt)
-            add(base + 3, self.index(RD, i + 1) + axis, -0.5 * dt)
+            entries += [(3 + axis, nxt + R + axis, ones), (3 + axis, R + axis, -ones),
+                        (3 + axis, RD + axis, -0.5 * dt), (3 + axis, nxt + RD + axis, -0.5 * dt)]
+        for axis in range(3):
             # k_O[i+1] - k_O[i] - k̇_O[i+1] dt[i] = 0
-            add(base + 6, self.index(K, i + 1) + axis, 1.0)
-            add(base + 6, self.index(K, i) + axis, -1.0)
-            add(base + 6, self.index(KD, i + 1) + axis, -dt)
-        return sp.csc_matrix(
-            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+            entries += [(6 + axis, nxt + K + axis, ones), (6 + axis, K + axis, -ones),
+                        (6 + axis, nxt + KD + axis, -dt)]
+        # entries are listed row by row: 3, 3, 3, 4, 4, 4, 3, 3, 3 a row
+        values = np.stack([value for _, _, value in entries], axis=1)  # (N - 1, 30)
+        offsets = np.array([offset for _, offset, _ in entries], dtype=np.int32)
+        columns = offsets + self.block * np.arange(n - 1, dtype=np.int32)[:, None]
+        indptr = np.concatenate([[0], np.cumsum(np.tile([3, 3, 3, 4, 4, 4, 3, 3, 3], n - 1))])
+        return sp.csr_matrix(
+            (values.ravel(), columns.ravel(), indptr.astype(np.int32)),
             (9 * (n - 1), self.n_variables),
         )
 
@@ -609,9 +608,8 @@ class CwcProblem:
                         f"{sorted(pinned)}); "
                         "build a new CwcProblem for a different structure."
                     )
-            else:
+            else:  # the structure was built for this set (_build_structure)
                 self._pinned_names = pinned
-                self._drop_unpinned_rows(pinned)
             for name, rows in self._boundary_slices:
                 if name in pinned:
                     self.b[rows] = getattr(boundary, name)
@@ -633,21 +631,6 @@ class CwcProblem:
             if self.relax:
                 self.c[self.index(self._eps_slack)] = self.relax_penalty
                 self.c[self.index(self._region_slack)] = self.relax_penalty
-
-    def _drop_unpinned_rows(self, pinned: set[str]) -> None:
-        keep = np.ones(self.A.shape[0], dtype=bool)
-        kept_slices = []
-        removed = 0
-        for name, rows in self._boundary_slices:
-            if name not in pinned:
-                keep[rows] = False
-                removed += 3
-            else:
-                kept_slices.append((name, slice(rows.start - removed, rows.stop - removed)))
-        self.A = self.A[np.flatnonzero(keep)].tocsc()
-        self.b = self.b[keep]
-        self._boundary_slices = kept_slices
-        self.row_counts["boundary"] -= removed
 
     def qp(self) -> QpProblem:
         """The assembled QP (shares arrays with this builder)."""
