@@ -135,8 +135,9 @@ def run_benchmarks(
 ) -> dict:
     """Run every benchmark case; returns ``{"machine": ..., "rows": [...]}``.
 
-    Rows that are compared with each other are timed in interleaved rounds
-    (:func:`_run_interleaved`): the backends on paper-flat, and each solver's scaling sweep.
+    Each solver's scaling sweep is timed in interleaved rounds (:func:`_run_interleaved`), so
+    that time(4000) / time(500) compares like with like on this shared machine; each backend's
+    paper-flat runs go back to back.
     """
     from tqdm import tqdm
 
@@ -159,8 +160,9 @@ def run_benchmarks(
     sweep_solvers = [DEFAULT_SOLVER]
     if "piqp" in solvers and DEFAULT_SOLVER != "piqp":  # the general sparse solver, to compare
         sweep_solvers.append("piqp")
-    groups = [
-        [("paper-flat", flat, flat_boundary, solver) for solver in solvers],
+    # each backend's paper-flat runs back to back (after another solver, a plan starts with
+    # cold caches: its build took 11 ms instead of 7); each scaling sweep interleaved
+    groups = [[("paper-flat", flat, flat_boundary, solver)] for solver in solvers] + [
         [("paper-flat-ellipsoid", ellipsoid, flat_boundary, "clarabel")],
     ] + [
         [(f"scaling-{n}", *sweep[n], solver) for n in scaling] for solver in sweep_solvers
@@ -170,7 +172,8 @@ def run_benchmarks(
     rows = []
     for group in groups:
         rows += _run_interleaved(group, repeat, bar)
-        if cvxpy and group[0][0].startswith("paper-flat"):
+        last_flat = group[0][0] == "paper-flat" and group[0][3] == solvers[-1]
+        if cvxpy and (last_flat or group[0][0] == "paper-flat-ellipsoid"):
             # the same problem modelled in cvxpy (what a researcher would otherwise write)
             case, planner, boundary, _ = group[0]
             bar.set_postfix_str(f"{case} cvxpy-clarabel")
