@@ -268,13 +268,19 @@ class KnotBandedQp:
         Returns ``ρ max|(H^-1)_LL|``: at most 1 in exact arithmetic, larger (or inf) when rounding
         spoiled the factors.
         """
-        return kernels.factor(
-            self.H, self.p_knot, self.p_i, self.p_j, self.p_val, d, self.comp_s, self.comp_n,
-            self.groups, self.OG, self.pair_i, self.pair_j, self.work, self.fixed_knot,
-            self.fixed_idx, self.chunk_groups, self.chunk_cost, self.comp_m, self.comp_e,
-            self.comp_l, self.M, self.em_idx, self.em_val, self.ep_idx, self.ep_val, rho, delta,
-            self.pad_t, self.Sd, self.C, floor, CHUNK,
-        )
+        largest = 0.0
+        for q, lo in enumerate(range(0, self.N, CHUNK)):  # chunk by chunk (cache)
+            largest = max(largest, kernels.factor_chunk(
+                self.H, self.p_knot, self.p_i, self.p_j, self.p_val, d, self.comp_s, self.comp_n,
+                self.groups, self.OG, self.pair_i, self.pair_j, self.work, self.fixed_knot,
+                self.fixed_idx, self.chunk_groups[q], self.chunk_groups[q + 1],
+                self.chunk_cost[q], self.chunk_cost[q + 1], self.comp_m, self.comp_e,
+                self.comp_l, self.M, self.em_idx, self.em_val, self.ep_idx, self.ep_val, rho,
+                delta, self.pad_t, self.Sd, self.C, floor, lo, min(lo + CHUNK, self.N),
+            ))
+            if largest == np.inf:
+                break
+        return largest
 
     def g_times(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """``G x`` (permuted variables, scaled rows) from the row templates (into ``out``)."""

@@ -391,33 +391,25 @@ def block_tridiagonal_cholesky(Sd, C, delta, floor, lo, hi):
 
 
 @nb.njit(**_JIT)
-def factor(H, p_knot, p_i, p_j, p_val, d, comp_s, comp_n, groups, OG, pair_i, pair_j, work,
-           fixed_knot, fixed_idx, chunk_groups, chunk_cost, comp_m, comp_e, comp_l, M, em_idx,
-           em_val, ep_idx, ep_val, rho, delta, pad, Sd, C, floor, chunk):
-    """Condense with weights ``d``, factor the knots and the Schur complement on eq. 11.
+def factor_chunk(H, p_knot, p_i, p_j, p_val, d, comp_s, comp_n, groups, OG, pair_i, pair_j, work,
+                 fixed_knot, fixed_idx, g_lo, g_hi, p_lo, p_hi, comp_m, comp_e, comp_l, M,
+                 em_idx, em_val, ep_idx, ep_val, rho, delta, pad, Sd, C, floor, lo, hi):
+    """One chunk of the factorization: knots ``lo .. hi`` and the links before them.
 
-    ``chunk`` knots at a time: :func:`condense`, the knots' Cholesky factors and
-    ``M = (H^-1)_LL``, then the Schur blocks and their Cholesky for the links between them, so
-    that a chunk's blocks stay in cache on long horizons. Chunk q's groups are
-    ``chunk_groups[q] .. chunk_groups[q + 1]``, its cost entries ``chunk_cost[q] ..``. Returns
-    ``ρ max|M|`` (at most 1 in exact arithmetic: ``H >= ρ I``) or ``inf`` when the Schur factor
-    is not finite: larger values flag rounding trouble (then refactor with a larger ρ).
+    :func:`condense` (groups ``g_lo .. g_hi``, cost entries ``p_lo .. p_hi``), the knots'
+    Cholesky factors and ``M = (H^-1)_LL`` (:func:`factor_knots`), then the Schur blocks of the
+    links ``max(lo - 1, 0) .. hi - 1`` and their block Cholesky, whose earlier links must be
+    factored already. Chunks keep a chunk's blocks in cache on long horizons. Returns
+    ``ρ max M_ii`` over the chunk (at most 1 in exact arithmetic: ``H >= ρ I``) or ``inf`` when
+    the Schur factor is not finite: larger values flag rounding trouble.
     """
-    N = H.shape[2]
-    largest = 0.0
-    done = 0  # links factored so far
-    for q, lo in enumerate(range(0, N, chunk)):
-        hi = min(lo + chunk, N)
-        condense(H, p_knot, p_i, p_j, p_val, rho, d, comp_s, comp_n, groups, OG, pair_i, pair_j,
-                 work, fixed_knot, fixed_idx, lo, hi, chunk_groups[q], chunk_groups[q + 1],
-                 chunk_cost[q], chunk_cost[q + 1])
-        largest = max(largest, factor_knots(H, comp_s, comp_m, comp_e, comp_l, M, rho, floor,
-                                            lo, hi))
-        links = hi - 1  # links 0 .. hi - 1 have both knots factored
-        schur_blocks(M, em_idx, em_val, ep_idx, ep_val, delta, pad, Sd, C, done, links)
-        if not block_tridiagonal_cholesky(Sd, C, delta, floor, done, links):
-            return np.inf
-        done = links
+    condense(H, p_knot, p_i, p_j, p_val, rho, d, comp_s, comp_n, groups, OG, pair_i, pair_j,
+             work, fixed_knot, fixed_idx, lo, hi, g_lo, g_hi, p_lo, p_hi)
+    largest = factor_knots(H, comp_s, comp_m, comp_e, comp_l, M, rho, floor, lo, hi)
+    first = max(lo - 1, 0)
+    schur_blocks(M, em_idx, em_val, ep_idx, ep_val, delta, pad, Sd, C, first, hi - 1)
+    if not block_tridiagonal_cholesky(Sd, C, delta, floor, first, hi - 1):
+        return np.inf
     return largest
 
 
