@@ -289,28 +289,25 @@ class KnotBandedQp:
                               x.reshape(self.N, self.b), self.work, out)
         return out
 
-    def gt_times(self, z: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """``G^T z`` from the row templates (into ``out``)."""
+    def _transposed(self, mode, z, y, sigma_mu, correction, out):
         out = np.empty(self.n) if out is None else out
-        kernels.group_product_t(self.groups, self.V, self.comp_s, self.comp_n, z, self.work,
+        kernels.group_product_t(self.groups, self.V, self.comp_s, self.comp_n, mode, z, y,
+                                sigma_mu, correction, self.work, self.work2,
                                 out.reshape(self.N, self.b))
         return out
 
+    def gt_times(self, z: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """``G^T z`` from the row templates (into ``out``)."""
+        return self._transposed(0, z, z, 0.0, z, out)
+
     def gt_times_sum(self, z: np.ndarray, y: np.ndarray, out: np.ndarray | None = None):
         """``G^T (z + y)`` without forming the sum (into ``out``)."""
-        out = np.empty(self.n) if out is None else out
-        kernels.group_product_t_sum(self.groups, self.V, self.comp_s, self.comp_n, z, y,
-                                    self.work, self.work2, out.reshape(self.N, self.b))
-        return out
+        return self._transposed(1, z, y, 0.0, z, out)
 
     def gt_centering(self, dsdz: np.ndarray, scaled: np.ndarray, sigma_mu: float,
                      correction: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """``G^T e``, Mehrotra's corrector ``e = (σμ - ds dz) / scaled`` added to correction."""
-        out = np.empty(self.n) if out is None else out
-        kernels.centering_product(self.groups, self.V, self.comp_s, self.comp_n, dsdz, scaled,
-                                  sigma_mu, correction, self.work, self.work2,
-                                  out.reshape(self.N, self.b))
-        return out
+        return self._transposed(2, dsdz, scaled, sigma_mu, correction, out)
 
     def matrix(self) -> sp.csr_matrix:
         """``G`` assembled (permuted variables, scaled rows): for tests and inspection."""

@@ -190,42 +190,13 @@ def group_product(groups, V, comp_s, comp_n, x, work, out):
 
 
 @nb.njit(**_JIT)
-def group_product_t(groups, V, comp_s, comp_n, z, work, out):
-    """``out = G^T z`` from the templates (``out`` is (N, b), knot-major)."""
-    out[:] = 0.0
-    for g in range(groups.shape[0]):
-        c, k0, nk, R, row0, v0 = groups[g, :6]
-        a, nc = comp_s[c], comp_n[c]
-        T = work[: nk * nc].reshape(nk, nc)
-        np.dot(z[row0 : row0 + R * nk].reshape(R, nk).T, V[v0 : v0 + R * nc].reshape(R, nc), T)
-        for k in range(nk):
-            for i in range(nc):
-                out[k0 + k, a + i] += T[k, i]
+def group_product_t(groups, V, comp_s, comp_n, mode, z, y, sigma_mu, correction, work, work2,
+                    out):
+    """``out = G^T e`` from the templates (``out`` is (N, b), knot-major), one pass over the rows.
 
-
-@nb.njit(**_JIT)
-def group_product_t_sum(groups, V, comp_s, comp_n, z, y, work, work2, out):
-    """``out = G^T (z + y)`` without forming ``z + y`` (one pass over both)."""
-    out[:] = 0.0
-    for g in range(groups.shape[0]):
-        c, k0, nk, R, row0, v0 = groups[g, :6]
-        a, nc = comp_s[c], comp_n[c]
-        for q in range(R * nk):
-            work[q] = z[row0 + q] + y[row0 + q]
-        Z = work[: R * nk].reshape(R, nk)
-        T = work2[: nk * nc].reshape(nk, nc)
-        np.dot(Z.T, V[v0 : v0 + R * nc].reshape(R, nc), T)
-        for k in range(nk):
-            for i in range(nc):
-                out[k0 + k, a + i] += T[k, i]
-
-
-@nb.njit(**_JIT)
-def centering_product(groups, V, comp_s, comp_n, dsdz, scaled, sigma_mu, correction, work,
-                      work2, out):
-    """Mehrotra's corrector: ``e = (σμ - ds dz) / scaled``, ``correction += e``, ``out = G^T e``.
-
-    One pass over the rows; ``e`` lives only in the per-group workspace.
+    ``mode`` 0: ``e = z``; 1: ``e = z + y`` (without forming it); 2: Mehrotra's corrector
+    ``e = (σμ - ds dz) / scaled`` with ``z = ds dz``, ``y = scaled``, and ``correction += e``.
+    ``e`` lives only in the per-group workspace.
     """
     out[:] = 0.0
     for g in range(groups.shape[0]):
@@ -233,12 +204,16 @@ def centering_product(groups, V, comp_s, comp_n, dsdz, scaled, sigma_mu, correct
         a, nc = comp_s[c], comp_n[c]
         for q in range(R * nk):
             r = row0 + q
-            e = (sigma_mu - dsdz[r]) / scaled[r]
-            correction[r] += e
-            work[q] = e
-        Z = work[: R * nk].reshape(R, nk)
+            if mode == 0:
+                work[q] = z[r]
+            elif mode == 1:
+                work[q] = z[r] + y[r]
+            else:
+                e = (sigma_mu - z[r]) / y[r]
+                correction[r] += e
+                work[q] = e
         T = work2[: nk * nc].reshape(nk, nc)
-        np.dot(Z.T, V[v0 : v0 + R * nc].reshape(R, nc), T)
+        np.dot(work[: R * nk].reshape(R, nk).T, V[v0 : v0 + R * nc].reshape(R, nc), T)
         for k in range(nk):
             for i in range(nc):
                 out[k0 + k, a + i] += T[k, i]
@@ -584,7 +559,9 @@ def row_layout(indptr, indices, data, n_rows, bound_cols, bound_vals, b, N, knot
 def _boundary_step(s, z, rg, d, g_dx, correction, delta_in):
     """Largest step (at most 1) keeping ``s + α ds, z + α dz >= 0``.
 
-    ``dz = d G dx + correction``, ``ds = -rg - G dx + δ_in dz`` (computed, not stored).
+    ``dz = d G dx + correction``, ``ds = -rg - G dx + δ_in dz`` (computed, not stored). The
+    row loop is written out here and in :func:`affine_step` / :func:`take_step`: a shared
+    helper returning ``(ds_i, dz_i, step)`` made the whole solve 2.7× slower (measured).
     """
     step = 1.0
     for i in range(s.shape[0]):
