@@ -10,16 +10,19 @@ sparse LDL^T; this one uses the structure:
    ``H = P + G^T D G`` is block-diagonal, one ``b x b`` block a knot, and each block splits into
    independent *components* (for the box reduction: ``(ε, r_x, r_y, r̈, k̇_O)`` from the margin
    rows, ``r_z`` from the region rows, ``(s, u, ṙ, k_O)`` from the momentum rows). Each
-   component is factored (Cholesky) with its *link* variables (those in eq. 11) last.
+   component is factored (Cholesky) with its *link* variables (those in eq. 11) last. The
+   knots of a contact phase share their rows, so the sum over rows and every product with G
+   is one matrix product a group of knots with one row template (BLAS).
 2. **Schur complement on eq. 11.** Only ``M = (H^-1)_LL`` on the 15 link variables of a knot
    enters ``S = A H^-1 A^T``, which is block-tridiagonal with 9 x 9 blocks (one per interval):
-   a block Cholesky over the horizon, linear in the number of knots.
+   a block Cholesky over the horizon, linear in the number of knots; with the knots' factors,
+   done ``CHUNK`` knots at a time to stay in cache.
 3. **Mehrotra predictor-corrector** on ``min ½ x^T P x + c^T x, A x = b, G x + s = h, s >= 0``
    (variable bounds are rows of G; rows of G scaled to unit max-norm). Pinned variables
    (boundary conditions) are eliminated: their step is zero.
 
 The per-knot work is compiled with numba (:mod:`wholebody_cwc.knot_ipm_kernels`, cached on disk:
-~6 s once per installation, then ~0.5 s a process in :func:`warm_up`). A QP without this
+~10 s once per installation, then ~0.2 s a process in :func:`warm_up`). A QP without this
 structure, or one the method does not solve within its iteration limit, is handed to PIQP
 (``raw_status`` says so), so infeasible schedules keep PIQP's infeasibility certificate and the
 planner's diagnosis. Measurements and design notes: docs/knot_ipm.md. Units: those of the QP
@@ -50,9 +53,12 @@ class KnotBandedQp:
     """The structure of a knot-banded QP, analysed once (numpy and two numba passes over G).
 
     Variables are permuted knot by knot and, inside a knot, component by component with each
-    component's link variables last; inequality rows are sorted by (component, knot) and scaled
-    to unit max-norm. All arrays of the interior point (``H``, ``M``, ``Sd``, ``C``) are allocated
-    here once.
+    component's link variables last. Inequality rows are scaled to unit max-norm and grouped:
+    consecutive knots whose rows of a component are identical (a contact phase) share one
+    template (``groups``, ``V``; at most ``CHUNK`` knots a group), and a group's rows are stored
+    row by row with its knots contiguous, so products with G and the condensation are matrix
+    products a group. All arrays of the interior point (``H``, ``M``, ``Sd``, ``C``, the
+    direction's buffers) are allocated here once.
 
     Args:
         problem: The QP (``problem.knot_block`` variables a knot).
@@ -405,7 +411,7 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
     rd, rx, work_n = np.empty(qp.n), np.empty(qp.n), np.empty(qp.n)
     dual = np.inf
     b_size = float(np.abs(b).max(initial=0.0))
-    # then computed by take_step, in the same pass as the step
+    # residuals and scalings of the first iteration (later ones come from take_step's pass)
     sz, worst, size = kernels.inequality_terms(s, z, g_x, h, qp.row_norm, delta_in, rg, scaled,
                                                d, correction)
     for iteration in range(max_iterations + 1):
@@ -476,7 +482,7 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
 def warm_up() -> float:
     """Load (or, the first time after installation, compile) the kernels; returns seconds.
 
-    Solves a 3-knot QP once a process, so that the kernels' loading (~0.3 s; compilation ~6 s,
+    Solves a 3-knot QP once a process, so that the kernels' loading (~0.2 s; compilation ~10 s,
     cached on disk by numba) is not counted in the first plan's ``solve_time_s``, as importing
     PIQP or Clarabel is not.
     """
