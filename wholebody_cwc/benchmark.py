@@ -1,7 +1,8 @@
 """Benchmarks of the CWC planner (``wholebody-cwc bench``): a printed table and JSON rows.
 
 Rows are ``{case, solver, knots, n_variables, n_constraints, build_time_s, solve_time_s,
-objective, status}``, times being medians over ``repeat`` runs. Timing never decides a test.
+objective, status}`` [s], times being medians over ``repeat`` runs (plus ``solve_time_min_s``,
+the fastest run: on a shared machine the least disturbed one). Timing never decides a test.
 """
 
 from __future__ import annotations
@@ -97,6 +98,7 @@ def _run_interleaved(runs: list[tuple], repeat: int, bar) -> list[dict]:
             "n_constraints": plan.solver["n_constraints"],
             "build_time_s": statistics.median(build),
             "solve_time_s": statistics.median(solve),
+            "solve_time_min_s": min(solve),  # the least disturbed run (shared machine)
             "iterations": plan.solver["iterations"],
             "objective": plan.solver["objective"],
             "status": plan.solver["status"],
