@@ -172,3 +172,14 @@ def test_random_knot_banded_qps_reach_clarabels_optimum(qp):
     assert abs(qp.objective(ours.x) - qp.objective(reference.x)) <= 1e-6 * scale
     equality, inequality, bound = qp.residuals(ours.x)
     assert equality <= 1e-8 and inequality <= 1e-7 and bound <= 1e-7
+
+
+def test_compiled_kernels_are_cached_on_disk():
+    """After warm_up the on-disk cache holds the kernels, so the next process only loads them."""
+    from wholebody_cwc.knot_ipm import kernels_cached, warm_up
+
+    warm_up()
+    cached = kernels_cached()
+    if cached is None:
+        pytest.skip("this numba has no readable cache index")
+    assert cached

@@ -32,6 +32,7 @@ planner's diagnosis. Measurements and design notes: docs/knot_ipm.md. Units: tho
 from __future__ import annotations
 
 import functools
+import logging
 import time
 
 import numpy as np
@@ -478,15 +479,33 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
     return qp.original(x), "max_iterations", max_iterations
 
 
+def kernels_cached() -> bool | None:
+    """Whether numba's on-disk cache holds the compiled kernels (None: cannot tell).
+
+    Reads the cache index of one kernel through numba's (private) cache API: a stale or
+    missing index means the next :func:`warm_up` compiles (~10 s).
+    """
+    try:
+        return bool(kernels.factor_chunk._cache._cache_file._load_index())
+    except Exception:  # noqa: BLE001 - a numba without this API: no notice, nothing else
+        return None
+
+
 @functools.cache
 def warm_up() -> float:
     """Load (or, the first time after installation, compile) the kernels; returns seconds.
 
     Solves a 3-knot QP once a process, so that the kernels' loading (~0.2 s; compilation ~10 s,
     cached on disk by numba) is not counted in the first plan's ``solve_time_s``, as importing
-    PIQP or Clarabel is not.
+    PIQP or Clarabel is not. Before compiling it logs a one-line notice (logger
+    ``wholebody_cwc.knot_ipm``, level WARNING: shown by default), so the pause is explained.
     """
     start = time.perf_counter()
+    if kernels_cached() is False:
+        logging.getLogger(__name__).warning(
+            "compiling the knot-ipm solver's kernels once after installation (~10 s, cached on "
+            "disk; later runs load them in ~0.2 s)"
+        )
     n = 6
     A = sp.csc_matrix(([1.0, -1.0, 1.0, -1.0, 1.0], ([0, 0, 1, 1, 2], [2, 0, 4, 2, 1])), (3, n))
     G = sp.csc_matrix((np.ones(n), (np.arange(n), np.arange(n))), (n, n))
