@@ -29,16 +29,20 @@ def rng() -> np.random.Generator:
     return np.random.default_rng(20161115)
 
 
+def walk_planner(robot, left, right, steps, timing=TIMING, **options):
+    """(planner, boundary) of ``robot`` walking ``steps`` from its soles ``left`` / ``right``.
+
+    The footsteps are timed by ``timing``; ``options`` go to :class:`CwcPlanner` (e.g.
+    ``regions``); the walk starts at the robot's nominal CoM.
+    """
+    schedule = ContactSchedule.from_footsteps(left, right, steps, timing)
+    planner = CwcPlanner(
+        schedule, robot.mass, robot.name, nominal_com_height=robot.nominal_com_height, **options
+    )
+    return planner, BoundaryConditions(initial_com=robot.nominal_com)
+
+
 @pytest.fixture(scope="module")
 def walk(talos):
     """(planner, boundary) of a 3-step flat Talos walk with the paper's box regions."""
-    left, right, steps = flat_walk_footsteps(talos, 3, 0.2)
-    schedule = ContactSchedule.from_footsteps(left, right, steps, TIMING)
-    planner = CwcPlanner(
-        schedule,
-        talos.mass,
-        "talos",
-        nominal_com_height=talos.nominal_com_height,
-        regions="paper-box",
-    )
-    return planner, BoundaryConditions(initial_com=talos.nominal_com)
+    return walk_planner(talos, *flat_walk_footsteps(talos, 3, 0.2), regions="paper-box")

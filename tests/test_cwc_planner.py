@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import TIMING  # the shared walk fixture's timing
+from conftest import TIMING, walk_planner  # the shared walk fixture's timing and builder
 from scipy.optimize import nnls
 
 from wholebody_cwc import (
@@ -358,11 +358,8 @@ def test_literal_eq22_reaches_the_same_optimum(ellipsoid_plan, tmp_path):
 @pytest.mark.parametrize("regions", ["derived", "derived-ellipsoid"])
 def test_derived_region_plans_are_consistent(talos, regions):
     """Issue 4: plans with kinematic regions pass the centroidal-consistency checks."""
-    left, right, steps = flat_walk_footsteps(talos, 2, 0.2)
-    schedule = ContactSchedule.from_footsteps(left, right, steps, TIMING)
-    planner = CwcPlanner(schedule, talos.mass, "talos", regions=regions,
-                         nominal_com_height=talos.nominal_com_height)
-    plan = planner.plan(BoundaryConditions(initial_com=talos.nominal_com))
+    planner, boundary = walk_planner(talos, *flat_walk_footsteps(talos, 2, 0.2), regions=regions)
+    plan = planner.plan(boundary)
     assert np.all(plan.integration_residuals() <= 1e-8)
     assert np.all(plan.s >= plan.k_G_l1 - 1e-6)
     for i in range(plan.n_knots):

@@ -12,10 +12,9 @@ import scipy.sparse as sp
 pytest.importorskip("proxsuite")
 pytest.importorskip("piqp")
 
+from conftest import walk_planner  # noqa: E402
+
 from wholebody_cwc import (  # noqa: E402
-    BoundaryConditions,
-    ContactSchedule,
-    CwcPlanner,
     CwcWeights,
     GaitTiming,
 )
@@ -37,16 +36,9 @@ TIMING = GaitTiming(
 
 def _problem(talos, **planner_options):
     """One step, 16 knots."""
-    left, right, steps = flat_walk_footsteps(talos, 1, 0.2)
-    schedule = ContactSchedule.from_footsteps(left, right, steps, TIMING)
-    planner = CwcPlanner(
-        schedule,
-        talos.mass,
-        "talos",
-        nominal_com_height=talos.nominal_com_height,
-        **planner_options,
+    planner, boundary = walk_planner(
+        talos, *flat_walk_footsteps(talos, 1, 0.2), TIMING, **planner_options
     )
-    boundary = BoundaryConditions(initial_com=talos.nominal_com)
     return planner, boundary, planner.problem(boundary, CwcWeights()).qp()
 
 

@@ -5,14 +5,11 @@ import csv
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import walk_planner
 
 from wholebody_cwc import (
-    BoundaryConditions,
-    ContactSchedule,
     ContactSurface,
-    CwcPlanner,
     Footstep,
-    GaitTiming,
     InvalidInputError,
 )
 from wholebody_cwc.scenarios import flat_walk_footsteps
@@ -20,26 +17,12 @@ from wholebody_cwc.spatial import rotation_about_axis
 from wholebody_cwc.whole_body_motion import NPZ_KEYS, WholeBodyMotion, foot_schedule
 from wholebody_cwc.whole_body_tracker import SwingParameters, TrackingWeights, track_plan
 
-TIMING = GaitTiming(
-    dt=0.05,
-    initial_double_support=0.6,
-    single_support=0.5,
-    double_support=0.2,
-    final_double_support=0.6,
-)
 CLEARANCE = 0.05
 
 
 def _plan(robot, left, right, steps):
-    schedule = ContactSchedule.from_footsteps(left, right, steps, TIMING)
-    planner = CwcPlanner(
-        schedule,
-        robot.mass,
-        robot.name,
-        nominal_com_height=robot.nominal_com_height,
-        regions="paper-box",
-    )
-    return planner.plan(BoundaryConditions(initial_com=robot.nominal_com))
+    planner, boundary = walk_planner(robot, left, right, steps, regions="paper-box")
+    return planner.plan(boundary)
 
 
 def _tilted_steps(robot, mu=0.6, angle=15.0):

@@ -103,21 +103,11 @@ def _tiled_csr(
     return matrix, right
 
 
-def _fixed_width_csr(col: np.ndarray, val: np.ndarray, n_columns: int) -> sp.csr_matrix:
-    """CSR matrix whose row i has the non-zero entries of ``val[i]`` at columns ``col[i]``."""
-    keep = val != 0.0
-    indptr = np.zeros(len(col) + 1, dtype=np.int32)
-    np.cumsum(keep.sum(axis=1), out=indptr[1:])
-    return sp.csr_matrix(
-        (val[keep], col[keep].astype(np.int32), indptr), (len(col), n_columns)
-    )
-
-
 def _stacked_csr(blocks: list, n_columns: int) -> sp.csr_matrix:
     """Row blocks stacked into one CSR matrix without explicit zeros.
 
-    One concatenation instead of ``sp.vstack`` + ``eliminate_zeros`` (the blocks come without
-    zeros from :func:`_fixed_width_csr`; e.g. friction facets have no torque part).
+    One concatenation instead of ``sp.vstack`` + ``eliminate_zeros`` (the blocks mostly come
+    without zeros from :func:`_tiled_csr`; e.g. friction facets have no torque part).
     """
     blocks = [sp.csr_matrix(block) for block in blocks]
     data = np.concatenate([block.data for block in blocks])
@@ -514,11 +504,9 @@ class CwcProblem:
 
     def _margin_floor_rows(self):
         """Relaxed eq. 4: ``-ε[i] - σ_ε[i] <= -ε_min`` (only with ``relax=True``)."""
-        n = self.n_knots
-        columns = np.stack([self.index(EPS), self.index(self._eps_slack)], axis=1)
-        return _fixed_width_csr(columns, -np.ones((n, 2)), self.n_variables), np.full(
-            n, -self.margin_lower_bound
-        )
+        return _tiled_csr(np.zeros(self.n_knots, dtype=int), np.ones(1, dtype=int),
+                          -np.ones((1, 2)), np.array([EPS, self._eps_slack]), self.block,
+                          self.n_variables, np.full(1, -self.margin_lower_bound))
 
     def _region_rows(self):
         """Eq. 14: ``A_r r[i] <= b_r`` for the region of every knot's phase."""
@@ -553,7 +541,6 @@ class CwcProblem:
         ``α.k_O + m (c × α).ṙ + m Σ_d h_d u[d, σ_d(α)] - s <= 0`` give the same bound exactly:
         minimizing s drives every active u to its absolute value.
         """
-        n = self.n_knots
         centers = np.array([region.box_center for region in self.regions])  # (phases, 3)
         halves = np.array([region.box_half_sizes for region in self.regions])
         n_phases = len(centers)
@@ -578,16 +565,18 @@ class CwcProblem:
                 vals.append(self.mass * halves[:, d])
             cols.append(S)
             vals.append(np.full(n_phases, -1.0))
-        # the entries were listed row by row (3 a row, then 10 a row), the same for every knot:
-        # CSR directly, knot-major
-        counts = np.tile([3] * 12 + [10] * 8, n)
-        values = np.stack(vals, axis=1)[self.schedule.phase_of_knot]
-        columns = self.index(0)[:, None] + np.array(cols)
-        matrix = sp.csr_matrix(
-            (values.ravel(), columns.ravel(), np.concatenate([[0], np.cumsum(counts)])),
-            (20 * n, self.n_variables),
-        )
-        return matrix, np.zeros(20 * n)
+        # the entries were listed row by row, 3 a row then 10 a row: 20 rows of width 10 a
+        # phase (the zero padding is dropped), tiled over the phase's knots
+        per_row = np.stack(vals, axis=1)  # (phases, 164)
+        values = np.zeros((n_phases, 20, 10))
+        values[:, :12, :3] = per_row[:, :36].reshape(n_phases, 12, 3)
+        values[:, 12:, :] = per_row[:, 36:].reshape(n_phases, 8, 10)
+        offsets = np.zeros((20, 10), dtype=int)
+        offsets[:12, :3] = np.reshape(cols[:36], (12, 3))
+        offsets[12:, :] = np.reshape(cols[36:], (8, 10))
+        return _tiled_csr(self.schedule.phase_of_knot, np.full(n_phases, 20),
+                          values.reshape(-1, 10), np.tile(offsets, (n_phases, 1)), self.block,
+                          self.n_variables, np.zeros(20 * n_phases))
 
     # ------------------------------------------------------------------ data
     def update(
@@ -610,9 +599,8 @@ class CwcProblem:
                     )
             else:  # the structure was built for this set (_build_structure)
                 self._pinned_names = pinned
-            for name, rows in self._boundary_slices:
-                if name in pinned:
-                    self.b[rows] = getattr(boundary, name)
+            for name, rows in self._boundary_slices:  # the pinned quantities' rows
+                self.b[rows] = getattr(boundary, name)
             self.boundary = boundary
         if weights is not None:
             self.weights = weights

@@ -471,7 +471,7 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
         rx -= qp.gt_centering(dsdz, scaled, sigma * mu, correction, work_n)
         dx, dy, g_dx = _refined_kkt(qp, d, rx, rp, primal_target, dual_target)
         step, sz, worst, size = kernels.take_step(s, z, g_x, rg, d, g_dx, correction, delta_in,
-                                                  0.99, h, qp.row_norm, scaled)
+                                                  0.99, h, qp.row_norm, scaled, dsdz)
         if verbose:
             print(f"     step {step:.3f}  sigma {sigma:.2e}  regularization {regularization:.0e}")
         x += step * dx

@@ -560,25 +560,6 @@ def row_layout(indptr, indices, data, n_rows, bound_cols, bound_vals, b, N, knot
 
 # ---------------------------------------------------------------------------- interior point
 @nb.njit(**_JIT)
-def _boundary_step(s, z, rg, d, g_dx, correction, delta_in):
-    """Largest step (at most 1) keeping ``s + α ds, z + α dz >= 0``.
-
-    ``dz = d G dx + correction``, ``ds = -rg - G dx + δ_in dz`` (computed, not stored). The
-    row loop is written out here and in :func:`affine_step` / :func:`take_step`: a shared
-    helper returning ``(ds_i, dz_i, step)`` made the whole solve 2.7× slower (measured).
-    """
-    step = 1.0
-    for i in range(s.shape[0]):
-        zi = d[i] * g_dx[i] + correction[i]
-        si = -rg[i] - g_dx[i] + delta_in * zi
-        if si < 0.0:
-            step = min(step, -s[i] / si)
-        if zi < 0.0:
-            step = min(step, -z[i] / zi)
-    return step
-
-
-@nb.njit(**_JIT)
 def affine_step(s, z, rg, d, g_dx, correction, delta_in, dsdz):
     """Predictor (affine-scaling) direction in one pass over the rows.
 
@@ -638,13 +619,17 @@ def _row_terms(i, s, z, g_x, h, row_norm, delta_in, rg, scaled, d, correction, s
 
 
 @nb.njit(**_JIT)
-def take_step(s, z, g_x, rg, d, g_dx, correction, delta_in, fraction, h, row_norm, scaled):
+def take_step(s, z, g_x, rg, d, g_dx, correction, delta_in, fraction, h, row_norm, scaled,
+              scratch):
     """Corrector step: ``fraction`` of the way to the boundary; update s, z, G x.
 
-    The same pass computes the next iteration's :func:`inequality_terms` (overwriting ``rg``,
-    ``scaled``, ``d``, ``correction``). Returns ``(α, s^T z, max |rg|, max(|G x|, |h|))``.
+    The step to the boundary is :func:`affine_step`'s (``scratch`` receives its ``ds dz``).
+    The update pass computes the next iteration's :func:`inequality_terms` (overwriting
+    ``rg``, ``scaled``, ``d``, ``correction``). Returns ``(α, s^T z, max |rg|, max(|G x|,
+    |h|))``.
     """
-    step = min(1.0, fraction * _boundary_step(s, z, rg, d, g_dx, correction, delta_in))
+    boundary, _ = affine_step(s, z, rg, d, g_dx, correction, delta_in, scratch)
+    step = min(1.0, fraction * boundary)
     sz = 0.0
     worst = 0.0
     largest = 0.0
