@@ -215,7 +215,7 @@ class KnotBandedQp:
         self.pad_t = np.ascontiguousarray(pad.T)
         self.fixed_knot = as_int(self.fixed_col // b)
         self.fixed_idx = as_int(self.fixed_col % b)
-        # ---- rows per component, grouped by knot, coefficients column-major, unit max-norm
+        # ---- rows per component and knot (unit max-norm), then grouped into row templates
         component_of = np.empty(b, dtype=np.int64)
         for comp in range(n_components):
             component_of[self.comp_s[comp] : self.comp_e[comp]] = comp

@@ -514,7 +514,7 @@ def row_structure(indptr, indices, data, n_rows, bound_cols, b):
 @nb.njit(**_JIT)
 def row_layout(indptr, indices, data, n_rows, bound_cols, bound_vals, b, N, knot, largest,
                position, component, comp_s, n_components, nc_max):
-    """Rows sorted by (component, knot), scaled to unit max-norm, coefficients column-major.
+    """Rows sorted by (component, knot), scaled to unit max-norm, one coefficient row each.
 
     G comes in CSR. Returns ``(ptr (n_components, N + 1), order (sorted slot -> row),
     W (rows, nc_max))``: row q of component c has its coefficients on the component's
