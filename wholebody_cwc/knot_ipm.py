@@ -256,7 +256,9 @@ class KnotBandedQp:
         )
         self.chunk_cost = as_int(np.searchsorted(self.p_knot, np.arange(n_chunks + 1) * CHUNK))
         self.H = np.zeros((b, b, N))  # knot index last: kernels vectorize over knots
-        self.M = np.zeros((nL, nL, N))  # entries between components stay zero
+        # (H^-1)_LL of a chunk's knots and the knot before it (chunk-local: cache); entries
+        # between components stay zero
+        self.M = np.zeros((nL, nL, min(CHUNK, N) + 1))
         self.Sd = np.zeros((N - 1, nE, nE))
         self.C = np.zeros((N - 1, nE, nE))
         self._kkt_work = (np.empty((b, N)), np.empty((b, N)), np.empty((N - 1, nE)))

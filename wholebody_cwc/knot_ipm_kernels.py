@@ -227,13 +227,15 @@ def group_product_t(groups, V, comp_s, comp_n, mode, z, y, sigma_mu, correction,
 def factor_knots(H, comp_s, comp_m, comp_e, comp_l, M, rho, floor, k_lo, k_hi):
     """Cholesky of knots ``k_lo .. k_hi``' components (in place, vectorized over knots).
 
-    ``M[:, :, k] = (H^-1)_LL`` is the inverse of knot k's Hessian restricted to its link
-    variables; its entries between components are zero (set once, never written).
+    ``M[:, :, k + 1 - k_lo] = (H^-1)_LL`` is the inverse of knot k's Hessian restricted to its
+    link variables (``M`` is chunk-local: slot 0 holds the knot before the chunk); its entries
+    between components are zero (set once, never written).
     A pivot below ``max(floor * its diagonal entry, ρ)`` (rounding: the blocks are regularized by
     ρ, so no exact pivot is smaller) is raised to it. Returns ``ρ max M_ii``: at most 1 in exact
     arithmetic (``H >= ρ I``), larger when rounding spoiled the factors.
     """
     k_lo, k_hi = np.uint64(k_lo), np.uint64(k_hi)  # unsigned: no wraparound, so loops vectorize
+    one = np.uint64(1)
     inverse = np.empty(k_hi)
     acc = np.empty(k_hi)
     largest = 0.0
@@ -282,16 +284,19 @@ def factor_knots(H, comp_s, comp_m, comp_e, comp_l, M, rho, floor, k_lo, k_hi):
                     for k in range(k_lo, k_hi):
                         acc[k] += X[t, i, k - k_lo] * X[t, j, k - k_lo]
                 for k in range(k_lo, k_hi):
-                    M[lo + i, lo + j, k] = acc[k]
-                    M[lo + j, lo + i, k] = acc[k]
+                    M[lo + i, lo + j, k + one - k_lo] = acc[k]
+                    M[lo + j, lo + i, k + one - k_lo] = acc[k]
             for k in range(k_lo, k_hi):
-                largest = max(largest, M[lo + i, lo + i, k])
+                largest = max(largest, M[lo + i, lo + i, k + one - k_lo])
     return rho * largest
 
 
 @nb.njit(**_JIT)
-def schur_blocks(M, em_idx, em_val, ep_idx, ep_val, delta, pad, Sd, C, lo, hi):
+def schur_blocks(M, base, em_idx, em_val, ep_idx, ep_val, delta, pad, Sd, C, lo, hi):
     """Blocks ``Sd[l] = T[l, l]`` (lower) and ``C[l] = T[l, l-1]`` for links ``lo .. hi``.
+
+    ``M[:, :, k + 1 - base]`` is knot k's ``(H^-1)_LL`` (chunk-local, see :func:`factor_knots`).
+
 
     ``T = A H^-1 A^T + δ I``: ``T[l, l] = E-_l M_l E-_l^T + E+_l M_{l+1} E+_l^T`` and
     ``T[l, l-1] = E-_l M_l E+_{l-1}^T``;
@@ -304,6 +309,8 @@ def schur_blocks(M, em_idx, em_val, ep_idx, ep_val, delta, pad, Sd, C, lo, hi):
     one = np.uint64(1)
     first = np.uint64(max(lo, 1))
     lo, hi = np.uint64(lo), np.uint64(hi)  # unsigned: no wraparound, so loops vectorize
+    base = np.uint64(base)
+    two = np.uint64(2)
     for i in range(nE):
         for j in range(i + 1):
             for k in range(lo, hi):
@@ -313,8 +320,8 @@ def schur_blocks(M, em_idx, em_val, ep_idx, ep_val, delta, pad, Sd, C, lo, hi):
                 for q in range(n_terms):
                     ja, jb = em_idx[j, q], ep_idx[j, q]
                     for k in range(lo, hi):
-                        acc[k] += (em_val[i, a, k] * em_val[j, q, k] * M[ia, ja, k]
-                                   + ep_val[i, a, k] * ep_val[j, q, k] * M[ib, jb, k + one])
+                        acc[k] += (em_val[i, a, k] * em_val[j, q, k] * M[ia, ja, k + one - base]
+                                   + ep_val[i, a, k] * ep_val[j, q, k] * M[ib, jb, k + two - base])
             for k in range(lo, hi):
                 Sd[k, i, j] = acc[k]
         for k in range(lo, hi):
@@ -335,7 +342,8 @@ def schur_blocks(M, em_idx, em_val, ep_idx, ep_val, delta, pad, Sd, C, lo, hi):
                 for q in range(n_terms):
                     jb = ep_idx[j, q]
                     for k in range(first, hi):
-                        acc[k] += em_val[i, a, k] * ep_val[j, q, k - one] * M[ia, jb, k]
+                        acc[k] += (em_val[i, a, k] * ep_val[j, q, k - one]
+                                   * M[ia, jb, k + one - base])
             for k in range(first, hi):
                 C[k, i, j] = 0.0 if (pad[i, k] or pad[j, k - one]) else acc[k]
 
@@ -384,9 +392,11 @@ def factor_chunk(H, p_knot, p_i, p_j, p_val, d, comp_s, comp_n, groups, OG, pair
     """
     condense(H, p_knot, p_i, p_j, p_val, rho, d, comp_s, comp_n, groups, OG, pair_i, pair_j,
              work, fixed_knot, fixed_idx, lo, hi, g_lo, g_hi, p_lo, p_hi)
+    if lo > 0:  # M is chunk-local: slot 0 takes the last knot of the chunk before
+        M[:, :, 0] = M[:, :, M.shape[2] - 1]
     largest = factor_knots(H, comp_s, comp_m, comp_e, comp_l, M, rho, floor, lo, hi)
     first = max(lo - 1, 0)
-    schur_blocks(M, em_idx, em_val, ep_idx, ep_val, delta, pad, Sd, C, first, hi - 1)
+    schur_blocks(M, lo, em_idx, em_val, ep_idx, ep_val, delta, pad, Sd, C, first, hi - 1)
     if not block_tridiagonal_cholesky(Sd, C, delta, floor, first, hi - 1):
         return np.inf
     return largest
