@@ -517,6 +517,14 @@ def warm_up() -> float:
     return time.perf_counter() - start
 
 
+@functools.cache
+def _blas_threads():
+    """The controller (threadpoolctl) of the BLAS libraries loaded with the kernels (cached)."""
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
 class KnotIpmBackend(QpBackend):
     """``knot-ipm``: the structure-exploiting interior point of this module, PIQP as fallback.
 
@@ -546,9 +554,14 @@ class KnotIpmBackend(QpBackend):
             reason = f"not knot-banded ({error})"
             iterations = 0
         else:
-            x, status, iterations = interior_point(
-                structure, self.tolerance, self.gap_tolerance, self.max_iterations, self.verbose
-            )
+            # one BLAS thread: OpenBLAS threads the largest group products (a 128-knot phase:
+            # m n k above its 262 144 threshold), then its worker spins on the other core for
+            # the rest of the solve (user time twice the wall time) and wakes again each time
+            with _blas_threads().limit(limits=1, user_api="blas"):
+                x, status, iterations = interior_point(
+                    structure, self.tolerance, self.gap_tolerance, self.max_iterations,
+                    self.verbose,
+                )
             if status == "solved":
                 return QpSolution(x, "solved", "knot-ipm: solved", iterations,
                                   time.perf_counter() - start, self.name)
