@@ -296,8 +296,6 @@ def schur_blocks(M, base, em_idx, em_val, ep_idx, ep_val, delta, pad, Sd, C, lo,
     """Blocks ``Sd[l] = T[l, l]`` (lower) and ``C[l] = T[l, l-1]`` for links ``lo .. hi``.
 
     ``M[:, :, k + 1 - base]`` is knot k's ``(H^-1)_LL`` (chunk-local, see :func:`factor_knots`).
-
-
     ``T = A H^-1 A^T + δ I``: ``T[l, l] = E-_l M_l E-_l^T + E+_l M_{l+1} E+_l^T`` and
     ``T[l, l-1] = E-_l M_l E+_{l-1}^T``;
     row i of every E- (E+) has ``n_terms`` entries on link variables ``em_idx[i]``
