@@ -265,7 +265,7 @@ class KnotBandedQp:
         # (dx, dy, G dx) of the interior point's current direction, and a refinement step
         self.step_buffers = (np.empty(n), np.empty((N - 1) * nE), np.empty(m))
         self.refinement_buffers = (np.empty(n), np.empty((N - 1) * nE))
-        self.nE, self.nL, self.m = nE, nL, m
+        self.nE, self.m = nE, m
 
     def original(self, x: np.ndarray) -> np.ndarray:
         """A vector in the problem's own variable order."""
@@ -434,7 +434,7 @@ def interior_point(qp: KnotBandedQp, tolerance: float = 1e-8, gap_tolerance: flo
         near = primal <= 1e3 * tolerance * primal_scale and sz <= 1e3 * gap_limit
         exact_dual = near or dual < 1e3 * tolerance
         if exact_dual:
-            dual, largest = kernels.dual_terms(p_x, c, a_y, GT(z), qp.fixed, rd)
+            dual, largest = kernels.dual_terms(p_x, c, a_y, GT(z, work_n), qp.fixed, rd)
             dual_scale = 1.0 + 1e-10 / tolerance * largest  # as PIQP: tolerance + relative part
         if verbose:
             print(f"{iteration:3d}  obj {objective: .9e}  primal {primal:.1e}  dual {dual:.1e}  "

@@ -2,13 +2,14 @@
 
 Each kernel works on per-knot dense blocks, knot index last so that loops over a block's
 entries vectorize across knots: ``H`` (b, b, N) holds the condensed Hessian of every knot (lower
-triangles of its components), then their Cholesky factors; ``M`` (nL, nL, N) the inverse of
-each knot's Hessian restricted to its link variables; ``Sd`` / ``C`` (links, nE, nE) the
-Cholesky factor of the block-tridiagonal Schur complement ``A H^-1 A^T + δ I`` on the equality
-multipliers (one block of nE rows per link between consecutive knots). The rows of G come as
-*groups* of knots sharing one row template (:func:`templates`). Loops over a range of knots that
-does not start at 0 use unsigned indices: with signed ones numba keeps a negative-index test in
-every access and LLVM does not vectorize them.
+triangles of its components), then their Cholesky factors; ``M`` (nL, nL, CHUNK + 1) the
+inverse of each knot's Hessian restricted to its link variables, for one chunk of knots and the
+knot before it (chunk-local: only that chunk's Schur blocks read it); ``Sd`` / ``C`` (links,
+nE, nE) the Cholesky factor of the block-tridiagonal Schur complement ``A H^-1 A^T + δ I`` on
+the equality multipliers (one block of nE rows per link between consecutive knots). The rows of G
+come as *groups* of knots sharing one row template (:func:`templates`). Loops over a range of
+knots that does not start at 0 use unsigned indices: with signed ones numba keeps a
+negative-index test in every access and LLVM does not vectorize them.
 """
 
 import numba as nb
