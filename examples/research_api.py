@@ -12,9 +12,9 @@ from wholebody_cwc import (
     GaitTiming,
     Humanoid,
 )
-from wholebody_cwc.spatial import rotation_about_axis
-from wholebody_cwc.trajectory_evaluation import evaluate_plan
-from wholebody_cwc.whole_body_tracker import track_plan
+from wholebody_cwc.geometry.spatial import rotation_about_axis
+from wholebody_cwc.planning.evaluation import evaluate_plan
+from wholebody_cwc.wholebody.tracker import track_plan
 
 
 def main() -> None:

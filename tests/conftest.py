@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from wholebody_cwc import BoundaryConditions, ContactSchedule, CwcPlanner, GaitTiming, Humanoid
-from wholebody_cwc.scenarios import flat_walk_footsteps
+from wholebody_cwc.planning.scenarios import flat_walk_footsteps
 
 #: Timing of the planner tests' walks [s].
 TIMING = GaitTiming(

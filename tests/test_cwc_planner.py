@@ -21,8 +21,8 @@ from wholebody_cwc import (
     PlanningError,
     paper_box_regions,
 )
-from wholebody_cwc.scenarios import flat_walk_footsteps, get_scenario
-from wholebody_cwc.spatial import rotation_about_axis
+from wholebody_cwc.geometry.spatial import rotation_about_axis
+from wholebody_cwc.planning.scenarios import flat_walk_footsteps, get_scenario
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +49,7 @@ def tilted_schedule(talos, mu=0.4, angle=15.0):
 
 
 def test_paper_flat_has_549_knots_and_9333_variables(talos):
-    from wholebody_cwc.scenarios import paper_flat
+    from wholebody_cwc.planning.scenarios import paper_flat
 
     scenario = paper_flat(talos)
     assert scenario.schedule.n_knots == 549
@@ -146,7 +146,7 @@ def test_backends_agree(walk, plan, solver):
 def test_piqp_kkt_back_ends_agree_and_bad_name_raises(walk):
     """PIQP's default ``sparse_ldlt_cond`` and its ``sparse_ldlt`` reach the same optimum."""
     from wholebody_cwc import SolverError
-    from wholebody_cwc.qp_solvers import PiqpBackend
+    from wholebody_cwc.solvers.piqp_ import PiqpBackend
 
     planner, boundary = walk
     condensed = planner.plan(boundary, solver="piqp")
@@ -180,7 +180,7 @@ def test_save_load_round_trip(plan, tmp_path):
 
 def test_plan_file_is_enough_to_rebuild_the_optimum(plan, tmp_path):
     pytest.importorskip("cvxpy")
-    from wholebody_cwc.cvxpy_reference import solve_reference
+    from wholebody_cwc.solvers.cvxpy_reference import solve_reference
 
     data = json.loads(plan.save(tmp_path / "plan.json").read_text())
     reference = solve_reference(data)
@@ -345,7 +345,7 @@ def test_ellipsoid_plan_is_consistent(ellipsoid_plan):
 
 def test_literal_eq22_reaches_the_same_optimum(ellipsoid_plan, tmp_path):
     pytest.importorskip("cvxpy")
-    from wholebody_cwc.cvxpy_reference import solve_reference
+    from wholebody_cwc.solvers.cvxpy_reference import solve_reference
 
     _, plan = ellipsoid_plan
     data = json.loads(plan.save(tmp_path / "plan.json").read_text())
@@ -378,7 +378,7 @@ def test_region_kinds_polytope_and_ellipsoid(tmp_path):
     """``--region polytope|ellipsoid`` picks that kind of the default region's family."""
     from wholebody_cwc import InvalidInputError
     from wholebody_cwc.cli import main
-    from wholebody_cwc.cwc_planner import region_of_kind
+    from wholebody_cwc.planning.planner import region_of_kind
 
     assert region_of_kind("ellipsoid") == "derived-ellipsoid"
     assert region_of_kind("ellipsoid", "paper-box") == "paper-ellipsoid"

@@ -5,10 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from wholebody_cwc.centroidal_plan import CentroidalPlan
 from wholebody_cwc.exceptions import InvalidInputError
 from wholebody_cwc.experiments import PLANNERS, format_summary, run_comparison
-from wholebody_cwc.trajectory_evaluation import evaluate_plan
+from wholebody_cwc.planning.evaluation import evaluate_plan
+from wholebody_cwc.planning.plan import CentroidalPlan
 
 CWC = ("cwc-polytope", "cwc-ellipsoid")
 #: Half the distance between Talos' feet centres (0.17 m): a larger CoM distance would put the

@@ -14,7 +14,7 @@ from wholebody_cwc import (
     robot_names,
     sole_rectangle_from_collision,
 )
-from wholebody_cwc.robot_description import parse_robot_file
+from wholebody_cwc.robot.description import parse_robot_file
 
 
 @pytest.mark.parametrize("name", robot_names())

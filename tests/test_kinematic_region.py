@@ -17,24 +17,28 @@ from wholebody_cwc import (
     GeometryError,
     RobotFileError,
 )
-from wholebody_cwc.kinematic_region import (
-    DEFAULT_MAX_VERTICES,
-    FootCoMRegion,
-    cache_path,
-    derived_regions,
-    generate_foot_regions,
+from wholebody_cwc.geometry.polytope import (
     halfspaces_from_vertices,
-    intersect_placed,
+    sample_in_polytope,
+    vertices_from_halfspaces,
+)
+from wholebody_cwc.geometry.spatial import rotation_about_axis, rpy_to_rotation
+from wholebody_cwc.planning.scenarios import flat_walk_footsteps
+from wholebody_cwc.regions.cache import (
+    cache_path,
     load_foot_regions,
     model_fingerprint,
     regenerate_regions,
-    sample_in_polytope,
-    single_foot_region,
-    soundness_check,
-    vertices_from_halfspaces,
 )
-from wholebody_cwc.scenarios import flat_walk_footsteps
-from wholebody_cwc.spatial import rotation_about_axis, rpy_to_rotation
+from wholebody_cwc.regions.derived import (
+    DEFAULT_MAX_VERTICES,
+    derived_regions,
+    intersect_placed,
+    single_foot_region,
+)
+from wholebody_cwc.regions.exploration import generate_foot_regions
+from wholebody_cwc.regions.foot_region import FootCoMRegion
+from wholebody_cwc.regions.soundness import soundness_check
 
 TIMING = GaitTiming(dt=0.05)
 #: Tilted course per robot: (tilt [deg], step length [m], rise per step [m]).

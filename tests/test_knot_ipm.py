@@ -9,13 +9,10 @@ from hypothesis import strategies as st
 from test_cwc_planner import tilted_schedule
 
 from wholebody_cwc import BoundaryConditions, CwcPlanner, CwcWeights, PlanningError, SolverError
-from wholebody_cwc.knot_ipm import KnotBandedQp, KnotIpmBackend, KnotStructureError
-from wholebody_cwc.qp_solvers import (
-    ClarabelBackend,
-    PiqpBackend,
-    QpProblem,
-    finite_bound_entries,
-)
+from wholebody_cwc.solvers.base import QpProblem, finite_bound_entries
+from wholebody_cwc.solvers.clarabel_ import ClarabelBackend
+from wholebody_cwc.solvers.knot_ipm import KnotBandedQp, KnotIpmBackend, KnotStructureError
+from wholebody_cwc.solvers.piqp_ import PiqpBackend
 
 
 def test_structured_kkt_solve_equals_a_sparse_direct_solve(walk):
@@ -176,7 +173,7 @@ def test_random_knot_banded_qps_reach_clarabels_optimum(qp):
 
 def test_compiled_kernels_are_cached_on_disk():
     """After warm_up the on-disk cache holds the kernels, so the next process only loads them."""
-    from wholebody_cwc.knot_ipm import kernels_cached, warm_up
+    from wholebody_cwc.solvers.knot_ipm import kernels_cached, warm_up
 
     warm_up()
     cached = kernels_cached()

@@ -18,12 +18,13 @@ from wholebody_cwc import (  # noqa: E402
     CwcWeights,
     GaitTiming,
 )
-from wholebody_cwc.proxsuite_backend import (  # noqa: E402
+from wholebody_cwc.planning.scenarios import flat_walk_footsteps  # noqa: E402
+from wholebody_cwc.solvers.base import QpProblem  # noqa: E402
+from wholebody_cwc.solvers.piqp_ import PiqpBackend  # noqa: E402
+from wholebody_cwc.solvers.proxsuite_ import (  # noqa: E402
     ProxsuiteBackend,
     _is_farkas_certificate,
 )
-from wholebody_cwc.qp_solvers import PiqpBackend, QpProblem  # noqa: E402
-from wholebody_cwc.scenarios import flat_walk_footsteps  # noqa: E402
 
 TIMING = GaitTiming(
     dt=0.05,

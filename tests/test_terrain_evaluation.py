@@ -15,7 +15,7 @@ from wholebody_cwc import (
     CwcWeights,
     GaitTiming,
 )
-from wholebody_cwc.footstep_plan import (
+from wholebody_cwc.contact.footsteps import (
     FootstepFileError,
     check_sole_on_terrain,
     footsteps_for_terrain,
@@ -23,10 +23,10 @@ from wholebody_cwc.footstep_plan import (
     rotation_to_rpy,
     save_footsteps,
 )
-from wholebody_cwc.scenarios import SCENARIOS, paper_flat, paper_tilted
-from wholebody_cwc.spatial import rotation_about_axis, rpy_to_rotation
-from wholebody_cwc.terrain import Terrain
-from wholebody_cwc.trajectory_evaluation import evaluate_plan, evaluate_trajectory
+from wholebody_cwc.contact.terrain import Terrain
+from wholebody_cwc.geometry.spatial import rotation_about_axis, rpy_to_rotation
+from wholebody_cwc.planning.evaluation import evaluate_plan, evaluate_trajectory
+from wholebody_cwc.planning.scenarios import SCENARIOS, paper_flat, paper_tilted
 
 G = 9.81
 

@@ -22,7 +22,7 @@ pin = pytest.importorskip("pinocchio")
 meshcat = pytest.importorskip("meshcat")
 Image = pytest.importorskip("PIL.Image")
 
-from wholebody_cwc.visualization import (  # noqa: E402
+from wholebody_cwc.viz import (  # noqa: E402
     MotionViewer,
     SceneBox,
     SceneOverlay,

@@ -3,11 +3,12 @@
 import numpy as np
 import pytest
 
-from wholebody_cwc.cwc_planner import CwcPlanner
-from wholebody_cwc.cwc_problem import BoundaryConditions
+from wholebody_cwc.contact.terrain import Terrain
 from wholebody_cwc.exceptions import PlanningError
-from wholebody_cwc.humanoid import Humanoid
-from wholebody_cwc.terrain import Terrain
+from wholebody_cwc.planning.planner import CwcPlanner
+from wholebody_cwc.planning.problem import BoundaryConditions
+from wholebody_cwc.planning.zmp_baseline import support_heights
+from wholebody_cwc.robot.humanoid import Humanoid
 from wholebody_cwc.walk import (
     ankle_roll_limit_deg,
     make_terrain,
@@ -15,7 +16,6 @@ from wholebody_cwc.walk import (
     tilted_course_size,
     walk_schedule,
 )
-from wholebody_cwc.zmp_baseline import support_heights
 
 BAR = 1e-3  # CoM and stance soles within 1 mm of the plan at every sample
 

@@ -12,10 +12,11 @@ from wholebody_cwc import (
     Footstep,
     InvalidInputError,
 )
-from wholebody_cwc.scenarios import flat_walk_footsteps
-from wholebody_cwc.spatial import rotation_about_axis
-from wholebody_cwc.whole_body_motion import NPZ_KEYS, WholeBodyMotion, foot_schedule
-from wholebody_cwc.whole_body_tracker import SwingParameters, TrackingWeights, track_plan
+from wholebody_cwc.geometry.spatial import rotation_about_axis
+from wholebody_cwc.planning.scenarios import flat_walk_footsteps
+from wholebody_cwc.wholebody.foot_schedule import foot_schedule
+from wholebody_cwc.wholebody.motion import NPZ_KEYS, WholeBodyMotion
+from wholebody_cwc.wholebody.tracker import SwingParameters, TrackingWeights, track_plan
 
 CLEARANCE = 0.05
 

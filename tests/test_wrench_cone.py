@@ -15,7 +15,7 @@ from wholebody_cwc import (
     WrenchConeCache,
     wrench_transform,
 )
-from wholebody_cwc.spatial import rotation_about_axis
+from wholebody_cwc.geometry.spatial import rotation_about_axis
 
 
 def caron_cwc(X: float, Y: float, mu: float) -> np.ndarray:
@@ -294,7 +294,7 @@ def test_edges_inner_and_outer_bracket_the_coulomb_cone():
 
 
 def test_qhull_fallback_agrees_with_cdd():
-    from wholebody_cwc.wrench_cone import _facets_by_qhull
+    from wholebody_cwc.contact.wrench_cone import _facets_by_qhull
 
     for contacts in (tilted_blocks(), (flat("l", 0, 0.1), flat("r", 0.2, -0.1, yaw=0.3))):
         cone = ContactWrenchCone.from_contacts(list(contacts))

@@ -18,7 +18,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from wholebody_cwc.exceptions import InvalidInputError
-from wholebody_cwc.zmp_planner import (
+from wholebody_cwc.planning.zmp import (
     ZmpPlannerWeights,
     ZmpTrajectory,
     _expm2,

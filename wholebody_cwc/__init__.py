@@ -1,16 +1,34 @@
 """wholebody_cwc: robust humanoid walking on uneven terrain by convex optimization.
 
 Implements Dai & Tedrake, "Planning robust walking motion on uneven terrain via convex
-optimization" (Humanoids 2016). Data flow: robot → contacts & schedule → wrench cones → planner →
-plan → whole-body motion → visualization.
+optimization" (Humanoids 2016). The subpackages are the pipeline, in the order data flows (a
+lower layer never imports a higher one; ``tests/test_layering.py`` checks it):
+
+``geometry`` → ``robot`` → ``contact`` (surfaces, wrench cones, schedule, terrain, footsteps) →
+``regions`` (CoM regions) → ``solvers`` (QP backends) → ``planning`` (CWC problem and planner,
+plan, ZMP baseline, evaluation, scenarios) → ``wholebody`` (tracking, motion) → ``viz`` (Meshcat,
+figures) → the application: :mod:`~wholebody_cwc.walk`, :mod:`~wholebody_cwc.experiments`,
+:mod:`~wholebody_cwc.benchmark`, :mod:`~wholebody_cwc.cli`.
 """
 
-from .centroidal_plan import CentroidalPlan
-from .com_region import ComEllipsoid, ComPolytope, paper_box_regions
-from .contact_schedule import ContactPhase, ContactSchedule, Footstep, GaitTiming
-from .contact_surface import ContactSurface
-from .cwc_planner import DEFAULT_SOLVER, CwcPlanner
-from .cwc_problem import BoundaryConditions, CwcProblem
+from .contact import (
+    ContactPhase,
+    ContactSchedule,
+    ContactSurface,
+    ContactWrenchCone,
+    Footstep,
+    FootstepFileError,
+    GaitTiming,
+    Terrain,
+    TerrainBox,
+    TerrainSurface,
+    WrenchConeCache,
+    cone_generators,
+    facets_from_generators,
+    footsteps_for_terrain,
+    load_footsteps,
+    save_footsteps,
+)
 from .exceptions import (
     FrameNotFoundError,
     GeometryError,
@@ -22,29 +40,51 @@ from .exceptions import (
     SolverError,
     WholeBodyCwcError,
 )
-from .footstep_plan import FootstepFileError, footsteps_for_terrain, load_footsteps, save_footsteps
-from .humanoid import Humanoid, sole_rectangle_from_collision
-from .kinematic_region import (
+from .geometry import GRAVITY, skew, wrench_transform
+from .planning import (
+    DEFAULT_SOLVER,
+    BoundaryConditions,
+    CentroidalPlan,
+    CwcPlanner,
+    CwcProblem,
+    CwcWeights,
+    Scenario,
+    TrajectoryEvaluation,
+    ZmpPlannerWeights,
+    ZmpTrajectory,
+    evaluate_plan,
+    evaluate_trajectory,
+    get_scenario,
+    plan_zmp,
+    plan_zmp_trajectory,
+)
+from .regions import (
+    ComEllipsoid,
+    ComPolytope,
     FootCoMRegion,
     derived_regions,
     generate_foot_regions,
     load_foot_regions,
+    paper_box_regions,
     regenerate_regions,
     soundness_check,
 )
-from .qp_solvers import QpProblem, QpSolution, get_backend
-from .robot_description import RobotDescription, load_robot_description, robot_names
-from .scenarios import Scenario, get_scenario
-from .spatial import GRAVITY, skew, wrench_transform
-from .terrain import Terrain, TerrainBox, TerrainSurface
-from .trajectory_evaluation import TrajectoryEvaluation, evaluate_plan, evaluate_trajectory
+from .robot import (
+    Humanoid,
+    RobotDescription,
+    load_robot_description,
+    robot_names,
+    sole_rectangle_from_collision,
+)
+from .solvers import QpProblem, QpSolution, get_backend
 from .walk import WalkResult, run_walk
-from .weights import CwcWeights
-from .whole_body_motion import ConsistencyReport, WholeBodyMotion
-from .whole_body_tracker import SwingParameters, TrackingWeights, track_plan
-from .wrench_cone import ContactWrenchCone, WrenchConeCache, cone_generators, facets_from_generators
-from .zmp_baseline import plan_zmp
-from .zmp_planner import ZmpPlannerWeights, ZmpTrajectory, plan_zmp_trajectory
+from .wholebody import (
+    ConsistencyReport,
+    SwingParameters,
+    TrackingWeights,
+    WholeBodyMotion,
+    track_plan,
+)
 
 __version__ = "0.1.0"
 

@@ -13,11 +13,11 @@ import platform
 import statistics
 from pathlib import Path
 
-from .cwc_planner import DEFAULT_SOLVER, CwcPlanner
-from .cwc_problem import BoundaryConditions
-from .humanoid import Humanoid
-from .scenarios import paper_flat, scaling_walk
-from .weights import CwcWeights
+from .planning.planner import DEFAULT_SOLVER, CwcPlanner
+from .planning.problem import BoundaryConditions
+from .planning.scenarios import paper_flat, scaling_walk
+from .planning.weights import CwcWeights
+from .robot.humanoid import Humanoid
 
 SCALING_KNOTS = (250, 500, 1000, 2000, 4000)
 
@@ -108,7 +108,7 @@ def _run_interleaved(runs: list[tuple], repeat: int, bar) -> list[dict]:
 
 
 def _run_cvxpy(case: str, plan_dict: dict, repeat: int) -> dict:
-    from .cvxpy_reference import solve_reference
+    from .solvers.cvxpy_reference import solve_reference
 
     results = [solve_reference(plan_dict) for _ in range(repeat)]
     last = results[-1]

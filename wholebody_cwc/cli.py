@@ -8,15 +8,15 @@ import time
 import warnings
 from pathlib import Path
 
-from .cwc_planner import REGION_KINDS, REGION_NAMES
 from .exceptions import WholeBodyCwcError
+from .planning.planner import REGION_KINDS, REGION_NAMES
 
 
 def _info(args) -> int:
     import numpy as np
 
-    from .humanoid import Humanoid
-    from .wrench_cone import ContactWrenchCone
+    from .contact.wrench_cone import ContactWrenchCone
+    from .robot.humanoid import Humanoid
 
     robot = Humanoid.from_name(args.robot)
     print(robot.summary())
@@ -40,15 +40,15 @@ def _info(args) -> int:
 
 
 def _plan(args) -> int:
-    from .cwc_planner import CwcPlanner, region_of_kind
-    from .cwc_problem import BoundaryConditions
-    from .scenarios import get_scenario
+    from .planning.planner import CwcPlanner, region_of_kind
+    from .planning.problem import BoundaryConditions
+    from .planning.scenarios import get_scenario
 
     scenario = get_scenario(args.scenario)
     robot = scenario.robot
     print(f"scenario {scenario.name}: {scenario.description}")
     if args.planner == "zmp":
-        from .zmp_baseline import plan_zmp
+        from .planning.zmp_baseline import plan_zmp
 
         plan = plan_zmp(
             scenario.schedule,
@@ -97,7 +97,7 @@ def _walk(args) -> int:
 
 
 def _regions(args) -> int:
-    from .kinematic_region import load_foot_regions, regenerate_regions
+    from .regions.cache import load_foot_regions, regenerate_regions
 
     path = regenerate_regions(args.robot, seed=args.seed, n_samples=args.samples, progress=True)
     for region in load_foot_regions(args.robot, path).values():

@@ -27,12 +27,12 @@ from pathlib import Path
 import numpy as np
 
 from .benchmark import machine_info
-from .cwc_planner import CwcPlanner
-from .cwc_problem import BoundaryConditions
 from .exceptions import InvalidInputError
-from .scenarios import get_scenario, scaling_walk
-from .trajectory_evaluation import evaluate_plan
-from .zmp_baseline import plan_zmp
+from .planning.evaluation import evaluate_plan
+from .planning.planner import CwcPlanner
+from .planning.problem import BoundaryConditions
+from .planning.scenarios import get_scenario, scaling_walk
+from .planning.zmp_baseline import plan_zmp
 
 #: Planner names: the CWC planner with the paper's box (QP) or ellipsoid (SOCP) CoM region, and
 #: the ZMP baseline (Tedrake et al. 2015).
@@ -227,7 +227,7 @@ def _footstep_polygons(plan) -> list[np.ndarray]:
 
 
 def _figures(scenario_name, plans, evaluations, scaling, fig_dir: Path) -> dict:
-    from . import plots
+    from .viz import plots
 
     labelled = {LABELS[name]: plan for name, plan in plans.items()}
     any_plan = next(iter(plans.values()))
@@ -236,7 +236,7 @@ def _figures(scenario_name, plans, evaluations, scaling, fig_dir: Path) -> dict:
     cwc = [name for name in ("cwc-polytope", "cwc-ellipsoid") if name in plans]
     tilted = scenario_name == "paper-tilted"
     if tilted:
-        from .terrain import Terrain
+        from .contact.terrain import Terrain
 
         files["fig9"] = plots.plot_com_terrain(
             labelled, Terrain.tilted_course(), fig_dir / "fig9_com_terrain.png", footsteps

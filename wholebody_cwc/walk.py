@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .contact_schedule import ContactSchedule, GaitTiming
-from .cwc_planner import CwcPlanner, region_of_kind
-from .cwc_problem import BoundaryConditions
+from .contact.schedule import ContactSchedule, GaitTiming
 from .exceptions import InvalidInputError
-from .humanoid import Humanoid
+from .planning.planner import CwcPlanner, region_of_kind
+from .planning.problem import BoundaryConditions
+from .robot.humanoid import Humanoid
 
 TERRAINS = ("flat", "tilted", "stairs")
 #: Nominal CoM height of Talos [m], the robot the paper-size terrains are made for.
@@ -171,7 +171,7 @@ def make_terrain(name: str, robot: Humanoid | str | None = None):
     start and block thickness times the scale, faces tilted by the robot's tilt (G1: 0.2 m blocks,
     0.075 m layers, 3 deg). Friction, rows and levels are the paper's.
     """
-    from .terrain import Terrain
+    from .contact.terrain import Terrain
 
     if name == "flat":
         return Terrain.flat(mu=1.0)
@@ -222,7 +222,7 @@ def walk_schedule(terrain: str, robot: Humanoid, steps: int | None = None):
     timed by the terrain's gait (slower steps on blocks and stairs); ``steps`` footsteps (None:
     6 on flat ground, every foothold elsewhere).
     """
-    from .footstep_plan import footsteps_for_terrain
+    from .contact.footsteps import footsteps_for_terrain
 
     ground = make_terrain(terrain, robot)
     if steps is None and terrain == "flat":
@@ -234,7 +234,7 @@ def walk_schedule(terrain: str, robot: Humanoid, steps: int | None = None):
 
 
 def _overlay(result_plan, terrain, evaluation, motion):
-    from .visualization import SceneOverlay
+    from .viz.scene import SceneOverlay, terrain_scene_boxes
 
     cones, outlines, seen = [], [], set()
     for phase in result_plan.phases:
@@ -260,7 +260,7 @@ def _overlay(result_plan, terrain, evaluation, motion):
                 items.append((np.mean(contact["points"], axis=0), force))
         forces.append(items)
     overlay = SceneOverlay(
-        boxes=terrain.to_scene_boxes(),
+        boxes=terrain_scene_boxes(terrain),
         com_path=result_plan.r,
         footsteps=outlines,
         friction_cones=cones,
@@ -303,9 +303,9 @@ def run_walk(
     Returns:
         A :class:`WalkResult`.
     """
-    from .trajectory_evaluation import evaluate_plan
-    from .whole_body_tracker import track_plan
-    from .zmp_baseline import plan_zmp
+    from .planning.evaluation import evaluate_plan
+    from .planning.zmp_baseline import plan_zmp
+    from .wholebody.tracker import track_plan
 
     if planner not in PLANNERS:
         raise InvalidInputError(f"unknown planner {planner!r}; choose one of {PLANNERS}.")
@@ -369,7 +369,7 @@ def run_walk(
 
 
 def _figures(plan, folder: Path) -> dict:
-    from .plots import plot_com, plot_margins, plot_momentum
+    from .viz.plots import plot_com, plot_margins, plot_momentum
 
     footsteps = []
     seen = set()
@@ -391,7 +391,7 @@ def _scene(humanoid, plan, terrain, evaluation, motion):
     """A :class:`MotionViewer` on a new Meshcat server with the walk's scene and animation."""
     import meshcat
 
-    from .visualization import MotionViewer
+    from .viz.viewer import MotionViewer
 
     visual = humanoid.load_geometry("visual")
     viewer = MotionViewer(humanoid.model, visual, meshcat.Visualizer())
@@ -417,7 +417,7 @@ def show_live(result: WalkResult, wait: bool = True):
     Args:
         result: A :class:`WalkResult`.
         wait: Block until Enter (or Ctrl-C), then stop the server; False returns the running
-            :class:`~wholebody_cwc.visualization.MotionViewer` (call ``close()`` when done).
+            :class:`~wholebody_cwc.viz.viewer.MotionViewer` (call ``close()`` when done).
     """
     viewer = _scene(result.robot, result.plan, result.terrain, result.evaluation, result.motion)
     print(f"live viewer: {viewer.viewer.url()} (press Enter to stop)")

@@ -1,0 +1,302 @@
+"""The result of a centroidal planner, and its JSON plan file.
+
+A plan holds the knot trajectories and everything needed to re-check them; the file format is
+``wholebody_cwc.plan``, version 1 (see ``docs/plan_format.md``).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import InvalidInputError, PlanFileError
+
+PLAN_FORMAT = "wholebody_cwc.plan"
+PLAN_VERSION = 1
+_TRAJECTORY_KEYS = ("r", "rd", "rdd", "k_O", "k_O_dot")
+
+
+def phase_records(schedule, n_edges: int = 4, pyramid: str = "inner") -> list[dict]:
+    """The plan-file form of a schedule's phases (world frame, SI units).
+
+    Each phase: ``{"contacts": [{name, foot, points, normal, mu, edges, position, rotation,
+    vertices}], "start", "end", "kind"}``; ``edges`` are the friction-cone edges used at every
+    point of that contact (``n_edges``, ``pyramid``), so a checker can rebuild the cones.
+    """
+    records = []
+    for phase in schedule.phases:
+        contacts = [{
+            "name": c.name, "foot": foot, "points": c.points.tolist(),
+            "normal": c.normal.tolist(), "mu": c.mu,
+            "edges": c.friction_cone_edges(n_edges, pyramid).tolist(),
+            "position": c.position.tolist(), "rotation": c.rotation.tolist(),
+            "vertices": c.vertices.tolist(),
+        } for foot, c in zip(phase.feet, phase.contacts, strict=True)]
+        records.append({"contacts": contacts, "start": phase.start, "end": phase.end,
+                        "kind": phase.kind})
+    return records
+
+
+@dataclass
+class CentroidalPlan:
+    """CoM and angular-momentum trajectory at the knots, with the problem that produced it.
+
+    Between knots the trajectory is the one eq. 11 implies: r̈ and k̇_O constant on
+    ``(t[i], t[i+1]]`` (equal to their values at knot i+1), ṙ and k_O linear, r quadratic.
+
+    Attributes:
+        planner: ``"cwc"`` or ``"zmp"``.
+        robot: Robot name.
+        mass: m [kg].
+        gravity: g [m/s^2] (3,).
+        t: Knot times [s] (N,).
+        phase: Phase index of every knot (N,).
+        phases: Per phase, ``{"contacts": [{name, points, normal, mu, edges}]}`` (world frame).
+        r: CoM [m] (N, 3).
+        rd: CoM velocity [m/s] (N, 3).
+        rdd: CoM acceleration [m/s^2] (N, 3).
+        k_O: Angular momentum about the world origin [kg m^2/s] (N, 3).
+        k_O_dot: Its rate [N m] (N, 3).
+        margin: CWC margin ε [Q_w-norm of a wrench] (N,).
+        s: Bound on |k_G|_1 [kg m^2/s] (N,) (for the ZMP planner: |k_G|_1 itself).
+        com_region: ``{"kind": "polytope", "per_phase": [...]}`` (plan-file form).
+        weights: ``{margin, momentum, com_acceleration}``.
+        disturbance_points: p_w [m] (N, 3).
+        disturbance_norm: Q_w (6, 6).
+        boundary: Boundary conditions (plan-file form; None = free).
+        solver: ``{name, status, iterations, build_time_s, solve_time_s, n_variables,
+            n_constraints, ...}``.
+        extra: Other recorded settings (margin lower bound, momentum-bound form, pyramid, ...).
+    """
+
+    planner: str
+    robot: str
+    mass: float
+    gravity: np.ndarray
+    t: np.ndarray
+    phase: np.ndarray
+    phases: list
+    r: np.ndarray
+    rd: np.ndarray
+    rdd: np.ndarray
+    k_O: np.ndarray
+    k_O_dot: np.ndarray
+    margin: np.ndarray
+    s: np.ndarray
+    com_region: dict
+    weights: dict
+    disturbance_points: np.ndarray
+    disturbance_norm: np.ndarray
+    boundary: dict
+    solver: dict
+    extra: dict = field(default_factory=dict)
+
+    # --------------------------------------------------------------- derived quantities
+    @property
+    def n_knots(self) -> int:
+        """Number of knots N."""
+        return len(self.t)
+
+    @property
+    def k_G(self) -> np.ndarray:
+        """Centroidal angular momentum ``k_G = k_O - m r × ṙ`` [kg m^2/s] (N, 3), eq. 12."""
+        return self.k_O - self.mass * np.cross(self.r, self.rd)
+
+    @property
+    def k_G_l1(self) -> np.ndarray:
+        """|k_G|_1 [kg m^2/s] (N,), eq. 13."""
+        return np.abs(self.k_G).sum(axis=1)
+
+    @property
+    def wrench(self) -> np.ndarray:
+        """Contact wrench at every knot ``[m r̈ - m g; k̇_O - r × m g]`` [N, N m] (N, 6), eq. 4."""
+        force = self.mass * (self.rdd - self.gravity)
+        torque = self.k_O_dot - np.cross(self.r, self.mass * self.gravity)
+        return np.hstack([force, torque])
+
+    @property
+    def duration(self) -> float:
+        """Plan duration [s]."""
+        return float(self.t[-1] - self.t[0])
+
+    def integration_residuals(self) -> np.ndarray:
+        """Max |residual| of the three lines of eq. 11 over all intervals (3,)."""
+        dt = np.diff(self.t)[:, None]
+        velocity = self.rd[1:] - self.rd[:-1] - self.rdd[1:] * dt
+        position = self.r[1:] - self.r[:-1] - 0.5 * (self.rd[:-1] + self.rd[1:]) * dt
+        momentum = self.k_O[1:] - self.k_O[:-1] - self.k_O_dot[1:] * dt
+        return np.array([np.abs(x).max(initial=0.0) for x in (velocity, position, momentum)])
+
+    def at(self, time) -> dict[str, np.ndarray]:
+        """Trajectory at any time(s) [s], consistent with eq. 11.
+
+        Args:
+            time: Scalar or array of times within ``[t[0], t[-1]]`` [s].
+
+        Returns:
+            ``{"r", "rd", "rdd", "k_O", "k_O_dot", "k_G"}``, each (3,) or (M, 3).
+        """
+        scalar = np.ndim(time) == 0
+        times = np.atleast_1d(np.asarray(time, float))
+        if (
+            np.any(~np.isfinite(times))
+            or times.min() < self.t[0] - 1e-9
+            or times.max() > self.t[-1] + 1e-9
+        ):
+            raise InvalidInputError(
+                f"time {times.min()}..{times.max()} s is outside the plan "
+                f"[{self.t[0]}, {self.t[-1]}] s."
+            )
+        i = np.clip(np.searchsorted(self.t, times, side="right") - 1, 0, self.n_knots - 2)
+        tau = (times - self.t[i])[:, None]
+        acceleration = self.rdd[i + 1]
+        k_dot = self.k_O_dot[i + 1]
+        at_knot = np.isclose(times, self.t[0])[:, None]
+        out = {
+            "r": self.r[i] + self.rd[i] * tau + 0.5 * acceleration * tau**2,
+            "rd": self.rd[i] + acceleration * tau,
+            "rdd": np.where(at_knot, self.rdd[0], acceleration),
+            "k_O": self.k_O[i] + k_dot * tau,
+            "k_O_dot": np.where(at_knot, self.k_O_dot[0], k_dot),
+        }
+        out["k_G"] = out["k_O"] - self.mass * np.cross(out["r"], out["rd"])
+        return {key: value[0] if scalar else value for key, value in out.items()}
+
+    def summary(self) -> str:
+        """One-paragraph text summary."""
+        info = self.solver
+        return (
+            f"{self.planner} plan for {self.robot}: {self.n_knots} knots over "
+            f"{self.duration:.2f} s, "
+            f"{len(self.phases)} phases; {info.get('name')} {info.get('status')} in "
+            f"{info.get('solve_time_s', float('nan')):.3f} s ({info.get('iterations')} it, "
+            f"build {info.get('build_time_s', float('nan')):.3f} s, "
+            f"{info.get('n_variables')} variables, {info.get('n_constraints')} constraints); "
+            f"margin min {self.margin.min():.2f} / mean {self.margin.mean():.2f}; "
+            f"max |k_G|_1 {self.k_G_l1.max():.3f} kg m^2/s"
+        )
+
+    # --------------------------------------------------------------- file format
+    def to_dict(self) -> dict:
+        """The plan-file dictionary (JSON-ready)."""
+        return {
+            "format": PLAN_FORMAT,
+            "version": PLAN_VERSION,
+            "planner": self.planner,
+            "robot": self.robot,
+            "mass": self.mass,
+            "gravity": self.gravity.tolist(),
+            "knots": {"t": self.t.tolist(), "phase": self.phase.astype(int).tolist()},
+            "phases": self.phases,
+            "com_region": self.com_region,
+            "weights": self.weights,
+            "disturbance": {
+                "point": self.disturbance_points.tolist(),
+                "Q_w": self.disturbance_norm.tolist(),
+            },
+            "boundary": self.boundary,
+            "trajectory": {
+                **{key: getattr(self, key).tolist() for key in _TRAJECTORY_KEYS},
+                "margin": self.margin.tolist(),
+                "s": self.s.tolist(),
+            },
+            "solver": self.solver,
+            **self.extra,
+        }
+
+    def save(self, path: str | Path) -> Path:
+        """Write the plan file (JSON, SI units). Returns the path."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(self.to_dict(), indent=1))
+        return path
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str = "plan") -> CentroidalPlan:
+        """Build from a plan-file dictionary, validating format, version and shapes.
+
+        Raises:
+            PlanFileError: wrong format or version, missing keys, inconsistent shapes.
+        """
+        if not isinstance(data, dict) or data.get("format") != PLAN_FORMAT:
+            raise PlanFileError(
+                f"{source}: format = {data.get('format') if isinstance(data, dict) else data!r}; "
+                f"expected {PLAN_FORMAT!r} (a file written by CentroidalPlan.save)."
+            )
+        if data.get("version") != PLAN_VERSION:
+            raise PlanFileError(
+                f"{source}: version = {data.get('version')!r}; this wholebody_cwc reads version "
+                f"{PLAN_VERSION}. Re-plan with this version or upgrade."
+            )
+        try:
+            trajectory = data["trajectory"]
+            t = np.array(data["knots"]["t"], float)
+            n = len(t)
+            arrays = {key: np.array(trajectory[key], float) for key in _TRAJECTORY_KEYS}
+            for key, value in arrays.items():
+                if value.shape != (n, 3):
+                    raise PlanFileError(
+                        f"{source}: trajectory.{key} has shape {value.shape}; expected ({n}, 3)."
+                    )
+            margin = np.array(trajectory["margin"], float)
+            s = np.array(trajectory["s"], float)
+            if margin.shape != (n,) or s.shape != (n,):
+                raise PlanFileError(f"{source}: trajectory.margin / s must have {n} entries.")
+            known = {
+                "format",
+                "version",
+                "planner",
+                "robot",
+                "mass",
+                "gravity",
+                "knots",
+                "phases",
+                "com_region",
+                "weights",
+                "disturbance",
+                "boundary",
+                "trajectory",
+                "solver",
+            }
+            return cls(
+                planner=data["planner"],
+                robot=data["robot"],
+                mass=float(data["mass"]),
+                gravity=np.array(data["gravity"], float),
+                t=t,
+                phase=np.array(data["knots"]["phase"], int),
+                phases=data["phases"],
+                margin=margin,
+                s=s,
+                com_region=data["com_region"],
+                weights=data["weights"],
+                disturbance_points=np.array(data["disturbance"]["point"], float),
+                disturbance_norm=np.array(data["disturbance"]["Q_w"], float),
+                boundary=data["boundary"],
+                solver=data["solver"],
+                extra={k: v for k, v in data.items() if k not in known},
+                **arrays,
+            )
+        except KeyError as error:
+            raise PlanFileError(f"{source}: missing key {error} in the plan file.") from error
+        except (TypeError, ValueError) as error:
+            if isinstance(error, PlanFileError):
+                raise
+            raise PlanFileError(f"{source}: malformed plan file ({error}).") from error
+
+    @classmethod
+    def load(cls, path: str | Path) -> CentroidalPlan:
+        """Read a plan file written by :meth:`save`.
+
+        Raises:
+            PlanFileError: not JSON, wrong format or version, or malformed content.
+        """
+        path = Path(path)
+        try:
+            data = json.loads(Path(path).read_text())
+        except (OSError, json.JSONDecodeError, UnicodeDecodeError) as error:
+            raise PlanFileError(f"{path}: cannot read a JSON plan file ({error}).") from error
+        return cls.from_dict(data, str(path))

@@ -1,0 +1,642 @@
+"""The paper's convex program (Sec. III) assembled as one sparse QP, vectorized.
+
+Decision variables at every knot i (17 a knot, as the paper counts them)::
+
+    r[i] (3) [m], ṙ[i] (3) [m/s], r̈[i] (3) [m/s^2], k_O[i] (3) [kg m^2/s],
+    k̇_O[i] (3) [N m], ε[i] (1) [wrench norm], s[i] (1) [kg m^2/s]
+
+plus, with the exact box reduction of eq. 18 (axis-aligned box regions), 6 auxiliary variables a
+knot ``u[i] >= |ṙ_y ± ṙ_z|, |ṙ_z ± ṙ_x|, |ṙ_x ± ṙ_y|`` [m/s].
+
+Constraints:
+
+* time integration, eq. 11 (backward Euler on r̈ and k̇_O, midpoint on ṙ), 9 rows an interval;
+* CWC margin, eq. 10, one row per facet of the knot's cone;
+* the CoM region, eq. 14;
+* the |k_G|_1 bound, eq. 18: literal (8 sign vectors x n_v vertices) or, for a box, the exact
+  reduction with 12 + 8 rows (see :meth:`CwcProblem._momentum_rows_box`);
+* the CWC criterion, eq. 4, as ``ε[i] >= margin_lower_bound`` (default 0): without it a negative
+  margin (a wrench outside the cone: sliding or tipping) would be allowed;
+* boundary conditions (see :class:`BoundaryConditions`).
+
+Objective, eq. 23: ``Σ_i -c_ε ε[i] + c_s s[i] + c_r̈ |r̈[i]|²``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..contact.schedule import ContactSchedule
+from ..contact.wrench_cone import ContactWrenchCone
+from ..exceptions import InvalidInputError
+from ..geometry.spatial import GRAVITY, skew
+from ..regions.ellipsoid import ComEllipsoid
+from ..regions.polytope import ComPolytope
+from ..solvers.base import QpProblem
+from .weights import CwcWeights
+
+#: Offsets of the paper's 17 variables inside a knot block.
+R, RD, RDD, K, KD, EPS, S = 0, 3, 6, 9, 12, 15, 16
+PAPER_VARIABLES_PER_KNOT = 17
+#: The 8 sign vectors α of eq. 13.
+SIGNS = np.array([[a, b, c] for a in (1, -1) for b in (1, -1) for c in (1, -1)], dtype=float)
+
+
+def _stacked_rows(counts: np.ndarray, group: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows of every knot taken from per-group blocks of rows stacked in group order.
+
+    Knot i gets the ``counts[group[i]]`` rows of its group ``group[i]`` (e.g. a phase's facets).
+    Returns ``(knot of every row, index of every row in the stack)``, knot-major.
+    """
+    per_knot = counts[group]
+    knots = np.repeat(np.arange(len(group)), per_knot)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    local = np.arange(len(knots)) - np.repeat(np.cumsum(per_knot) - per_knot, per_knot)
+    return knots, starts[group[knots]] + local
+
+
+def _tiled_csr(
+    group: np.ndarray, counts: np.ndarray, values: np.ndarray, offsets: np.ndarray,
+    block: int, n_columns: int, rhs: np.ndarray,
+) -> tuple[sp.csr_matrix, np.ndarray]:
+    """Rows of every knot from per-group row blocks, tiled over runs of knots (knot-major).
+
+    Knot i gets the ``counts[group[i]]`` rows of group ``group[i]`` (stacked in group order in
+    ``values`` (rows, width) with column ``knot * block + offsets``, offsets (width,) or
+    (rows, width)); zeros are dropped once per group. One broadcast a run of consecutive knots
+    of the same group (e.g. a contact phase), no per-entry index arithmetic.
+
+    Returns ``(matrix, right-hand side of every row)``.
+    """
+    offsets = np.broadcast_to(offsets, values.shape)
+    first_row = np.concatenate([[0], np.cumsum(counts)])
+    change = np.flatnonzero(np.diff(group)) + 1
+    runs = list(zip(np.concatenate([[0], change]), np.concatenate([change, [len(group)]]),
+                    strict=True))
+    patterns = {}
+    for j in np.unique(group):
+        rows = slice(first_row[j], first_row[j + 1])
+        nonzero = values[rows] != 0.0
+        patterns[j] = (values[rows][nonzero], offsets[rows][nonzero].astype(np.int32),
+                       nonzero.sum(axis=1), rhs[rows])
+    n_rows = int(counts[group].sum())
+    nnz = sum((k1 - k0) * len(patterns[group[k0]][0]) for k0, k1 in runs)
+    data, indices = np.empty(nnz), np.empty(nnz, dtype=np.int32)
+    row_nnz, right = np.empty(n_rows, dtype=np.int32), np.empty(n_rows)
+    entry = row = 0
+    for k0, k1 in runs:  # written in place, knot-major: no temporaries of the matrix's size
+        d, c, w, r = patterns[group[k0]]
+        nk = k1 - k0
+        data[entry : entry + nk * len(d)].reshape(nk, len(d))[:] = d
+        block_columns = indices[entry : entry + nk * len(d)].reshape(nk, len(d))
+        np.add(c, (block * np.arange(k0, k1, dtype=np.int32))[:, None], out=block_columns)
+        row_nnz[row : row + nk * len(w)].reshape(nk, len(w))[:] = w
+        right[row : row + nk * len(r)].reshape(nk, len(r))[:] = r
+        entry += nk * len(d)
+        row += nk * len(w)
+    indptr = np.zeros(n_rows + 1, dtype=np.int32)
+    np.cumsum(row_nnz, out=indptr[1:])
+    matrix = sp.csr_matrix((data, indices, indptr), (n_rows, n_columns))
+    return matrix, right
+
+
+def _stacked_csr(blocks: list, n_columns: int) -> sp.csr_matrix:
+    """Row blocks stacked into one CSR matrix without explicit zeros.
+
+    One concatenation instead of ``sp.vstack`` + ``eliminate_zeros`` (the blocks mostly come
+    without zeros from :func:`_tiled_csr`; e.g. friction facets have no torque part).
+    """
+    blocks = [sp.csr_matrix(block) for block in blocks]
+    data = np.concatenate([block.data for block in blocks])
+    indices = np.concatenate([block.indices for block in blocks])
+    row_nnz = np.concatenate([np.diff(block.indptr) for block in blocks])
+    keep = data != 0.0
+    if not keep.all():
+        row_of_entry = np.repeat(np.arange(len(row_nnz)), row_nnz)
+        row_nnz = np.bincount(row_of_entry[keep], minlength=len(row_nnz))
+        data, indices = data[keep], indices[keep]
+    indptr = np.concatenate([[0], np.cumsum(row_nnz)])
+    return sp.csr_matrix((data, indices, indptr), (len(row_nnz), n_columns))
+
+
+@dataclass(frozen=True)
+class BoundaryConditions:
+    """Initial and final conditions of the plan (SI units, world frame).
+
+    Eq. 11 leaves r̈[0] and k̇_O[0] in no integration constraint: left free, the optimizer spends
+    them on a huge acceleration that inflates ε[0]. They are pinned by default (start at rest:
+    zero acceleration and zero rate of angular momentum). ``None`` leaves a quantity free.
+
+    Attributes:
+        initial_com: r[0] [m] (3,).
+        initial_com_velocity: ṙ[0] [m/s].
+        initial_com_acceleration: r̈[0] [m/s^2] or None (free).
+        initial_k_O: k_O[0] [kg m^2/s].
+        initial_k_O_dot: k̇_O[0] [N m] or None (free).
+        final_com_velocity: ṙ[N-1] [m/s] (end at rest).
+        final_k_O: k_O[N-1] [kg m^2/s] (end at rest).
+        final_com: r[N-1] [m] or None (free).
+    """
+
+    initial_com: np.ndarray
+    initial_com_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    initial_com_acceleration: np.ndarray | None = field(default_factory=lambda: np.zeros(3))
+    initial_k_O: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    initial_k_O_dot: np.ndarray | None = field(default_factory=lambda: np.zeros(3))
+    final_com_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    final_k_O: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    final_com: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        """Convert to float arrays and check shapes and finiteness."""
+        for name, _, _ in BOUNDARY_QUANTITIES:
+            value = getattr(self, name)
+            if value is None:
+                continue
+            array = np.asarray(value, dtype=float)
+            if array.shape != (3,) or not np.all(np.isfinite(array)):
+                raise InvalidInputError(
+                    f"BoundaryConditions.{name} = {np.asarray(value).tolist()}; expected 3 finite "
+                    "numbers (SI units)."
+                )
+            object.__setattr__(self, name, array)
+
+    def pinned(self) -> list[tuple[str, int, int]]:
+        """``(name, knot (0 or -1), variable offset)`` of every pinned (not None) quantity."""
+        return [q for q in BOUNDARY_QUANTITIES if getattr(self, q[0]) is not None]
+
+    def to_dict(self) -> dict:
+        """Plan-file form (``None`` → ``null``: left free)."""
+        return {
+            name: None if getattr(self, name) is None else getattr(self, name).tolist()
+            for name, _, _ in BOUNDARY_QUANTITIES
+        }
+
+
+#: Every boundary quantity: (field of BoundaryConditions, knot (0 or -1), variable offset).
+BOUNDARY_QUANTITIES = (
+    ("initial_com", 0, R),
+    ("initial_com_velocity", 0, RD),
+    ("initial_com_acceleration", 0, RDD),
+    ("initial_k_O", 0, K),
+    ("initial_k_O_dot", 0, KD),
+    ("final_com_velocity", -1, RD),
+    ("final_k_O", -1, K),
+    ("final_com", -1, R),
+)
+
+
+class CwcProblem:
+    """Assembles the CWC planning QP once; data (boundary, weights) can change without rebuild.
+
+    Args:
+        schedule: Knots and phases.
+        mass: Robot mass m [kg].
+        cones: One :class:`ContactWrenchCone` per phase.
+        regions: One :class:`ComPolytope` per phase.
+        disturbance_points: p_w per knot [m] (N, 3).
+        disturbance_norm: Q_w (6, 6).
+        boundary: Boundary conditions.
+        weights: Objective weights (eq. 23).
+        momentum_bound: ``"auto"`` (box reduction when every region is a box), ``"box"`` or
+            ``"vertices"`` (literal eq. 18).
+        margin_lower_bound: ε_min: every knot must have ``ε >= ε_min`` (eq. 4 when 0).
+        gravity: g [m/s^2] (3,).
+        relax: Soften the margin lower bound and the CoM region with penalized slacks (one
+            ``σ_ε[i] >= 0`` [wrench norm] and one ``σ_r[i] >= 0`` [m] a knot).
+        relax_penalty: Penalty on the slacks [1/N and 1/m], large.
+    """
+
+    def __init__(
+        self,
+        schedule: ContactSchedule,
+        mass: float,
+        cones: Sequence[ContactWrenchCone],
+        regions: Sequence[ComPolytope],
+        disturbance_points: np.ndarray,
+        disturbance_norm: np.ndarray,
+        boundary: BoundaryConditions,
+        weights: CwcWeights,
+        momentum_bound: str = "auto",
+        margin_lower_bound: float = 0.0,
+        gravity: np.ndarray = GRAVITY,
+        relax: bool = False,
+        relax_penalty: float = 1e4,
+    ):
+        """Assemble the sparse matrices (see the class docstring for the arguments)."""
+        n = schedule.n_knots
+        if len(cones) != len(schedule.phases) or len(regions) != len(schedule.phases):
+            raise InvalidInputError(
+                f"{len(cones)} cones and {len(regions)} regions for {len(schedule.phases)} "
+                "phases; expected one of each per phase."
+            )
+        points = np.asarray(disturbance_points, float)
+        if points.shape != (n, 3) or not np.all(np.isfinite(points)):
+            raise InvalidInputError(
+                f"disturbance points have shape {points.shape}; expected ({n}, 3)."
+            )
+        if not np.isfinite(mass) or mass <= 0:
+            raise InvalidInputError(f"mass = {mass} kg; expected > 0.")
+        if momentum_bound not in ("auto", "box", "vertices"):
+            raise InvalidInputError(
+                f"momentum_bound = {momentum_bound!r}; expected 'auto', 'box' or 'vertices'."
+            )
+        ellipsoids = [isinstance(region, ComEllipsoid) for region in regions]
+        if any(ellipsoids) and not all(ellipsoids):
+            raise InvalidInputError(
+                "CoM regions mix ellipsoids and polytopes; use one kind for the whole schedule."
+            )
+        self.ellipsoid = bool(ellipsoids) and all(ellipsoids)
+        all_boxes = not self.ellipsoid and all(region.is_box for region in regions)
+        if momentum_bound == "box" and not all_boxes:  # ellipsoids: eq. 22, always
+            raise InvalidInputError("momentum_bound='box' needs axis-aligned box CoM regions.")
+        self.reduced = all_boxes if momentum_bound == "auto" else momentum_bound == "box"
+        self.schedule = schedule
+        self.mass = float(mass)
+        self.gravity = np.asarray(gravity, float)
+        self.cones = list(cones)
+        self.regions = list(regions)
+        self.disturbance_points = points
+        self.disturbance_norm = np.asarray(disturbance_norm, float)
+        self.margin_lower_bound = float(margin_lower_bound)
+        self.relax = relax
+        self.relax_penalty = relax_penalty
+        aux = 6 if self.reduced else (4 if self.ellipsoid else 0)
+        self.block = PAPER_VARIABLES_PER_KNOT + aux + (2 if relax else 0)
+        self.n_knots = n
+        self.n_variables = n * self.block
+        self._eps_slack = PAPER_VARIABLES_PER_KNOT + aux
+        self._region_slack = self._eps_slack + 1
+        self._build_structure({name for name, _, _ in boundary.pinned()})
+        self.update(boundary=boundary, weights=weights)
+
+    # ------------------------------------------------------------------ indices
+    def index(self, offset: int, knots=None) -> np.ndarray:
+        """Variable indices of ``offset`` (e.g. ``EPS``) at ``knots`` (all by default)."""
+        knots = np.arange(self.n_knots) if knots is None else np.asarray(knots)
+        return knots * self.block + offset
+
+    def indices3(self, offset: int) -> np.ndarray:
+        """(N, 3) indices of a 3-vector variable (``R``, ``RD``, ``RDD``, ``K``, ``KD``)."""
+        return self.index(offset)[:, None] + np.arange(3)
+
+    @property
+    def n_paper_variables(self) -> int:
+        """The paper's variable count, 17 N."""
+        return PAPER_VARIABLES_PER_KNOT * self.n_knots
+
+    @property
+    def n_auxiliary_variables(self) -> int:
+        """Auxiliary variables of the exact reformulation (and relaxation slacks)."""
+        return self.n_variables - self.n_paper_variables
+
+    # ------------------------------------------------------------------ assembly
+    def _build_structure(self, pinned: set[str]) -> None:
+        """Assemble A, b, G, h (the boundary rows of the ``pinned`` quantities only)."""
+        equality = self._integration_rows()
+        # boundary rows (one entry each; values filled by update()), then A in CSC
+        self._boundary_slices = []
+        row = equality.shape[0]
+        columns = []
+        for name, knot, offset in BOUNDARY_QUANTITIES:
+            if name in pinned:
+                columns.append(self.index(offset, [knot % self.n_knots])[0] + np.arange(3))
+                self._boundary_slices.append((name, slice(row, row + 3)))
+                row += 3
+        columns = np.concatenate(columns).astype(np.int32) if columns else np.zeros(0, np.int32)
+        after = equality.indptr[-1] + 1 + np.arange(len(columns))  # one entry a boundary row
+        self.A = sp.csr_matrix(
+            (
+                np.concatenate([equality.data, np.ones(len(columns))]),
+                np.concatenate([equality.indices, columns]),
+                np.concatenate([equality.indptr, after]),
+            ),
+            (row, self.n_variables),
+        ).tocsc()
+        self.b = np.zeros(self.A.shape[0])
+
+        blocks = {"margin": self._margin_rows()}
+        if self.ellipsoid:
+            self.soc = self._ellipsoid_cones()
+            blocks["momentum_bound"] = self._ellipsoid_rows
+        else:
+            self.soc = None
+            blocks["com_region"] = self._region_rows()
+            blocks["momentum_bound"] = (
+                self._momentum_rows_box() if self.reduced else self._momentum_rows_vertices()
+            )
+        if self.relax:
+            blocks["margin_floor"] = self._margin_floor_rows()
+        # CSR: the rows are built row-wise; backends that want CSC convert (PIQP, Clarabel)
+        self.G = _stacked_csr([blk[0] for blk in blocks.values()], self.n_variables)
+        self.h = np.concatenate([blk[1] for blk in blocks.values()])
+        self.row_counts = {"integration": equality.shape[0], "boundary": row - equality.shape[0]}
+        self.row_counts.update({name: blk[0].shape[0] for name, blk in blocks.items()})
+        if self.soc is not None:
+            self.row_counts["second_order_cones"] = self.soc[0].shape[0]
+        self.x_lb = np.full(self.n_variables, -np.inf)
+        self.x_ub = np.full(self.n_variables, np.inf)
+        if self.relax:
+            self.x_lb[self.index(self._eps_slack)] = 0.0
+            self.x_lb[self.index(self._region_slack)] = 0.0
+        else:
+            self.x_lb[self.index(EPS)] = self.margin_lower_bound
+        self._rdd = self.indices3(RDD).ravel()
+
+    def _integration_rows(self) -> sp.csr_matrix:
+        """Eq. 11 for i = 0..N-2: 9 rows an interval, all equal to 0 (CSR, fixed pattern)."""
+        n, dt = self.n_knots, np.asarray(self.schedule.dt, dtype=float)
+        ones = np.ones(n - 1)
+        entries = []  # (row in the interval, column offset from knot i, value per interval)
+        nxt = self.block  # the next knot's variables
+        for axis in range(3):
+            # ṙ[i+1] - ṙ[i] - r̈[i+1] dt[i] = 0
+            entries += [(axis, nxt + RD + axis, ones), (axis, RD + axis, -ones),
+                        (axis, nxt + RDD + axis, -dt)]
+        for axis in range(3):
+            # r[i+1] - r[i] - (ṙ[i] + ṙ[i+1]) dt[i] / 2 = 0
+            entries += [(3 + axis, nxt + R + axis, ones), (3 + axis, R + axis, -ones),
+                        (3 + axis, RD + axis, -0.5 * dt), (3 + axis, nxt + RD + axis, -0.5 * dt)]
+        for axis in range(3):
+            # k_O[i+1] - k_O[i] - k̇_O[i+1] dt[i] = 0
+            entries += [(6 + axis, nxt + K + axis, ones), (6 + axis, K + axis, -ones),
+                        (6 + axis, nxt + KD + axis, -dt)]
+        # entries are listed row by row: 3, 3, 3, 4, 4, 4, 3, 3, 3 a row
+        values = np.stack([value for _, _, value in entries], axis=1)  # (N - 1, 30)
+        offsets = np.array([offset for _, offset, _ in entries], dtype=np.int32)
+        columns = offsets + self.block * np.arange(n - 1, dtype=np.int32)[:, None]
+        indptr = np.concatenate([[0], np.cumsum(np.tile([3, 3, 3, 4, 4, 4, 3, 3, 3], n - 1))])
+        return sp.csr_matrix(
+            (values.ravel(), columns.ravel(), indptr.astype(np.int32)),
+            (9 * (n - 1), self.n_variables),
+        )
+
+    def _margin_groups(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """ā (eq. 8) once for every distinct (phase, p_w).
+
+        Returns ``(group of every knot, rows of every group, stacked ā (rows, 6))``.
+        """
+        phase = self.schedule.phase_of_knot
+        keys, group = np.unique(
+            np.column_stack([phase, self.disturbance_points]), axis=0, return_inverse=True
+        )
+        facets = [self.cones[int(key[0])].facets for key in keys]
+        counts = np.array([len(a) for a in facets])
+        a = np.vstack(facets)
+        p_w = np.repeat(keys[:, 1:], counts, axis=0)
+        # ā = -a / sqrt(a^T T Q^-1 T^T a), with T^T a = [a_f + a_τ × p ; a_τ] (eq. 6)
+        t = a[:, 3:]  # a_τ × p, written out (np.cross is slow on small arrays)
+        cross = np.column_stack([t[:, 1] * p_w[:, 2] - t[:, 2] * p_w[:, 1],
+                                 t[:, 2] * p_w[:, 0] - t[:, 0] * p_w[:, 2],
+                                 t[:, 0] * p_w[:, 1] - t[:, 1] * p_w[:, 0]])
+        transformed = np.hstack([a[:, :3] + cross, t])
+        q_inverse = np.linalg.inv(self.disturbance_norm)
+        scale = np.sqrt(((transformed @ q_inverse) * transformed).sum(axis=1))
+        return group.ravel(), counts, -a / scale[:, None]
+
+    def margin_vectors_per_row(self) -> tuple[np.ndarray, np.ndarray]:
+        """(knot of every margin row, ā of every row (rows, 6)), eq. 8, vectorized over rows.
+
+        ā depends on the knot's phase (its facets) and disturbance point only: it is computed
+        once for every distinct (phase, p_w), then gathered row by row.
+        """
+        group, counts, abar = self._margin_groups()
+        knots, picked = _stacked_rows(counts, group)
+        return knots, abar[picked]
+
+    def _margin_rows(self):
+        """Eq. 10: ``ε - ā_f.(m r̈) - ā_τ.(k̇_O + (m g) × ... r) <= -m ā_f.g`` per facet."""
+        group, counts, abar = self._margin_groups()
+        m, weight = self.mass, self.mass * self.gravity
+        # wrench = [m r̈ - m g ; k̇_O - r × m g] and -r × (m g) = skew(m g) r, so the row is
+        # ε - m ā_f.r̈ - ā_τ.k̇_O - ā_τ.(skew(m g) r) <= -m ā_f.g, and
+        # -ā_τ.(skew(m g) r) = (skew(m g) ā_τ).r because skew(m g)^T = -skew(m g).
+        # Coefficients once per (phase, p_w), tiled over its knots
+        values = np.hstack([
+            np.ones((len(abar), 1)), -m * abar[:, :3], -abar[:, 3:], abar[:, 3:] @ skew(weight).T,
+        ])
+        offsets = np.concatenate([[EPS], RDD + np.arange(3), KD + np.arange(3), R + np.arange(3)])
+        return _tiled_csr(group, counts, values, offsets, self.block, self.n_variables,
+                          -m * abar[:, :3] @ self.gravity)
+
+    def _ellipsoid_cones(self):
+        """Eqs. 19 and 22 as second-order cones ``g - F x ∈ SOC(4)``, 5 a knot (+ 8 rows).
+
+        Region (eq. 19) with ``Q = L L^T``: ``|L^T (r - c)| <= 1`` (``+ σ_r`` when relaxed).
+        Momentum bound (eq. 22) for each of the 8 sign vectors α, with ``W = L^{-1}``
+        (``W^T W = Q^{-1}``): ``|m W [α]× ṙ| <= s - α.k_O - m α.(ṙ × c)``, and
+        ``α.(ṙ × c) = (c × α).ṙ``.
+        """
+        n = self.n_knots
+        phase = self.schedule.phase_of_knot
+        centers = np.array([region.center for region in self.regions])[phase]  # (N, 3)
+        lowers = np.array([np.linalg.cholesky(region.Q) for region in self.regions])[phase]
+        inverses = np.linalg.inv(lowers)  # W per knot (N, 3, 3)
+        knots = np.arange(n)
+        rows, cols, vals = [], [], []
+        g_parts, dims = [], []
+        row = 0
+        # region cones: row 0: t = 1 (+ σ_r); rows 1-3: u = L^T r - L^T c  (F = -L^T)
+        r_cols = self.index(R, knots)[:, None] + np.arange(3)
+        block_rows = row + 4 * knots
+        if self.relax:
+            rows.append(block_rows)
+            cols.append(self.index(self._region_slack, knots))
+            vals.append(-np.ones(n))
+        for a in range(3):
+            for b in range(3):
+                rows.append(block_rows + 1 + a)
+                cols.append(r_cols[:, b])
+                vals.append(-lowers[:, b, a])  # (L^T)[a, b] = L[b, a]
+        g_region = np.zeros((n, 4))
+        g_region[:, 0] = 1.0
+        g_region[:, 1:] = -np.einsum("nba,nb->na", lowers, centers)
+        g_parts.append(g_region.ravel())
+        dims += [4] * n
+        row += 4 * n
+        # momentum cones: |m W [α]× ṙ| is the same for α and -α (SIGNS[7 - j] = -SIGNS[j]), so
+        # 4 cones bound it by auxiliaries t_j [kg m^2/s], then 8 linear rows give eq. 22 exactly:
+        # α.k_O + m (c × α).ṙ + t_j(α) - s <= 0 (minimizing s makes each binding t_j its norm).
+        rd_cols = self.index(RD, knots)[:, None] + np.arange(3)
+        k_cols = self.index(K, knots)[:, None] + np.arange(3)
+        aux = PAPER_VARIABLES_PER_KNOT
+        for j in range(4):
+            block_rows = row + 4 * knots
+            rows.append(block_rows)  # t = t_j  →  F_t = -1 on t_j
+            cols.append(self.index(aux + j, knots))
+            vals.append(-np.ones(n))
+            matrix = -self.mass * inverses @ skew(SIGNS[j])  # u = m W [α]× ṙ  →  F_u = -m W [α]×
+            for a in range(3):
+                for b in range(3):
+                    rows.append(block_rows + 1 + a)
+                    cols.append(rd_cols[:, b])
+                    vals.append(matrix[:, a, b])
+            g_parts.append(np.zeros(4 * n))
+            dims += [4] * n
+            row += 4 * n
+        lin_rows, lin_cols, lin_vals = [], [], []
+        for k, alpha in enumerate(SIGNS):
+            r_index = k + 8 * knots
+            coefficient = self.mass * np.cross(centers, alpha)
+            for a in range(3):
+                lin_rows += [r_index, r_index]
+                lin_cols += [k_cols[:, a], rd_cols[:, a]]
+                lin_vals += [np.full(n, alpha[a]), coefficient[:, a]]
+            lin_rows += [r_index, r_index]
+            lin_cols += [self.index(aux + (k if k < 4 else 7 - k), knots), self.index(S, knots)]
+            lin_vals += [np.ones(n), -np.ones(n)]
+        self._ellipsoid_rows = (
+            sp.csc_matrix(
+                (np.concatenate(lin_vals), (np.concatenate(lin_rows), np.concatenate(lin_cols))),
+                (8 * n, self.n_variables),
+            ),
+            np.zeros(8 * n),
+        )
+        f_matrix = sp.csc_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+            (row, self.n_variables),
+        )
+        f_matrix.eliminate_zeros()
+        return f_matrix, np.concatenate(g_parts), dims
+
+    def _margin_floor_rows(self):
+        """Relaxed eq. 4: ``-ε[i] - σ_ε[i] <= -ε_min`` (only with ``relax=True``)."""
+        return _tiled_csr(np.zeros(self.n_knots, dtype=int), np.ones(1, dtype=int),
+                          -np.ones((1, 2)), np.array([EPS, self._eps_slack]), self.block,
+                          self.n_variables, np.full(1, -self.margin_lower_bound))
+
+    def _region_rows(self):
+        """Eq. 14: ``A_r r[i] <= b_r`` for the region of every knot's phase."""
+        a = np.vstack([region.A for region in self.regions])
+        b = np.concatenate([region.b for region in self.regions])
+        counts = np.array([len(region.b) for region in self.regions])
+        offsets = R + np.arange(3)
+        if self.relax:  # A r - σ_r ||A_row|| <= b
+            a = np.hstack([a, -np.linalg.norm(a, axis=1, keepdims=True)])
+            offsets = np.append(offsets, self._region_slack)
+        return _tiled_csr(self.schedule.phase_of_knot, counts, a, offsets, self.block,
+                          self.n_variables, b)
+
+    def _momentum_rows_vertices(self):
+        """Eq. 18 literally: ``α.k_O - m α.(v_j × ṙ) - s <= 0`` for 8 α and every vertex v_j."""
+        counts = np.array([len(region.vertices) for region in self.regions]) * len(SIGNS)
+        vertex = np.vstack([np.repeat(region.vertices, len(SIGNS), axis=0)
+                            for region in self.regions])
+        alpha = np.vstack([np.tile(SIGNS, (len(region.vertices), 1)) for region in self.regions])
+        # α.(v × ṙ) = ṙ.(α × v), so the ṙ coefficient of -m α.(v × ṙ) is m (v × α)
+        values = np.hstack([alpha, self.mass * np.cross(vertex, alpha), -np.ones((len(alpha), 1))])
+        offsets = np.concatenate([K + np.arange(3), RD + np.arange(3), [S]])
+        return _tiled_csr(self.schedule.phase_of_knot, counts, values, offsets, self.block,
+                          self.n_variables, np.zeros(len(alpha)))
+
+    def _momentum_rows_box(self):
+        """Eq. 18 reduced exactly for an axis-aligned box (centre c, half sizes h).
+
+        ``max_{r in box} α.(k_O - m r × ṙ) = α.k_O + m (c × α).ṙ + m Σ_d h_d |(α × ṙ)_d|`` and
+        ``|(α × ṙ)_d| = |ṙ_{d+2} - σ_d ṙ_{d+1}|`` with ``σ_d = α_{d+1} α_{d+2}`` (indices mod 3).
+        Six auxiliary ``u[d, σ] >= |ṙ_{d+2} - σ ṙ_{d+1}|`` (12 rows) and 8 rows
+        ``α.k_O + m (c × α).ṙ + m Σ_d h_d u[d, σ_d(α)] - s <= 0`` give the same bound exactly:
+        minimizing s drives every active u to its absolute value.
+        """
+        centers = np.array([region.box_center for region in self.regions])  # (phases, 3)
+        halves = np.array([region.box_half_sizes for region in self.regions])
+        n_phases = len(centers)
+        aux = PAPER_VARIABLES_PER_KNOT
+        cols, vals = [], []  # entries row by row: column offsets in a knot, values per phase
+        # 12 rows a knot: ±(ṙ_{d+2} - σ ṙ_{d+1}) - u[d, σ] <= 0
+        for d in range(3):
+            for k, sigma in enumerate((1.0, -1.0)):
+                for sign in (1.0, -1.0):
+                    cols += [RD + (d + 2) % 3, RD + (d + 1) % 3, aux + 2 * d + k]
+                    vals += [np.full(n_phases, sign), np.full(n_phases, -sign * sigma),
+                             np.full(n_phases, -1.0)]
+        # 8 rows a knot
+        for alpha in SIGNS:
+            coefficient = self.mass * np.cross(centers, alpha)  # (phases, 3) on ṙ
+            for axis in range(3):
+                cols += [K + axis, RD + axis]
+                vals += [np.full(n_phases, alpha[axis]), coefficient[:, axis]]
+            for d in range(3):
+                sigma = alpha[(d + 1) % 3] * alpha[(d + 2) % 3]
+                cols.append(aux + 2 * d + (0 if sigma > 0 else 1))
+                vals.append(self.mass * halves[:, d])
+            cols.append(S)
+            vals.append(np.full(n_phases, -1.0))
+        # the entries were listed row by row, 3 a row then 10 a row: 20 rows of width 10 a
+        # phase (the zero padding is dropped), tiled over the phase's knots
+        per_row = np.stack(vals, axis=1)  # (phases, 164)
+        values = np.zeros((n_phases, 20, 10))
+        values[:, :12, :3] = per_row[:, :36].reshape(n_phases, 12, 3)
+        values[:, 12:, :] = per_row[:, 36:].reshape(n_phases, 8, 10)
+        offsets = np.zeros((20, 10), dtype=int)
+        offsets[:12, :3] = np.reshape(cols[:36], (12, 3))
+        offsets[12:, :] = np.reshape(cols[36:], (8, 10))
+        return _tiled_csr(self.schedule.phase_of_knot, np.full(n_phases, 20),
+                          values.reshape(-1, 10), np.tile(offsets, (n_phases, 1)), self.block,
+                          self.n_variables, np.zeros(20 * n_phases))
+
+    # ------------------------------------------------------------------ data
+    def update(
+        self, boundary: BoundaryConditions | None = None, weights: CwcWeights | None = None
+    ) -> None:
+        """Change boundary conditions and/or weights without rebuilding the matrices.
+
+        The set of pinned quantities (which entries are ``None``) is part of the structure; to
+        change it, build a new problem.
+        """
+        if boundary is not None:
+            pinned = {name for name, _, _ in boundary.pinned()}
+            if hasattr(self, "boundary"):
+                old = {name for name, _, _ in self.boundary.pinned()}
+                if pinned != old:
+                    raise InvalidInputError(
+                        f"the pinned boundary quantities changed ({sorted(old)} → "
+                        f"{sorted(pinned)}); "
+                        "build a new CwcProblem for a different structure."
+                    )
+            else:  # the structure was built for this set (_build_structure)
+                self._pinned_names = pinned
+            for name, rows in self._boundary_slices:  # the pinned quantities' rows
+                self.b[rows] = getattr(boundary, name)
+            self.boundary = boundary
+        if weights is not None:
+            self.weights = weights
+            # diagonal, on r̈ only: CSC directly (one entry in each r̈ column)
+            value = 2.0 * weights.com_acceleration
+            columns = np.sort(self._rdd) if value != 0.0 else np.zeros(0, dtype=int)
+            indptr = np.zeros(self.n_variables + 1, dtype=np.int32)
+            indptr[columns + 1] = 1
+            self.P = sp.csc_matrix(
+                (np.full(len(columns), value), columns.astype(np.int32), np.cumsum(indptr)),
+                (self.n_variables, self.n_variables),
+            )
+            self.c = np.zeros(self.n_variables)
+            self.c[self.index(EPS)] = -weights.margin
+            self.c[self.index(S)] = weights.momentum
+            if self.relax:
+                self.c[self.index(self._eps_slack)] = self.relax_penalty
+                self.c[self.index(self._region_slack)] = self.relax_penalty
+
+    def qp(self) -> QpProblem:
+        """The assembled QP (shares arrays with this builder)."""
+        return QpProblem(
+            self.P, self.c, self.A, self.b, self.G, self.h, self.x_lb, self.x_ub, self.soc,
+            self.block,
+        )
+
+    def unpack(self, x: np.ndarray) -> dict[str, np.ndarray]:
+        """Split a solution vector into named per-knot arrays (SI units)."""
+        out = {
+            name: x[self.indices3(offset)]
+            for name, offset in (("r", R), ("rd", RD), ("rdd", RDD), ("k_O", K), ("k_O_dot", KD))
+        }
+        out["margin"] = x[self.index(EPS)]
+        out["s"] = x[self.index(S)]
+        if self.relax:
+            out["margin_slack"] = x[self.index(self._eps_slack)]
+            out["region_slack"] = x[self.index(self._region_slack)]
+        return out

@@ -1,0 +1,133 @@
+"""The offline HTML page of a Meshcat scene: the seek-and-load script.
+
+Injected into Meshcat's static page: ``page.html?t=1.5`` seeks to 1.5 s and pauses; the page
+holds its ``load`` event until the scene is drawn.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # pragma: no cover
+    pass
+
+
+
+#: Line that meshcat 0.3.2's static HTML uses to create the viewer; the seek script goes after it.
+VIEWER_LINE = 'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));'
+COMMAND_MARK = 'fetch("data:application/octet-binary;base64,'
+
+def seek_script(n_commands: int, camera_target: list[float] | None = None) -> str:
+    """JavaScript injected after the viewer creation in the static page.
+
+    It makes the embedded meshcat commands run in document order (meshcat's page runs each one
+    when its data-URL fetch resolves, in any order) and counts them. The animation is loaded
+    only once all are handled (so that it starts at 0 s with the meshes in place, and no static
+    transform overrides it); then it is seeked to ``?t=`` seconds and paused, or played. It holds
+    the page's ``load`` event (an open, never closed ``document.open()`` in a hidden iframe)
+    until the scene has been rendered for a few frames, or 30 s at most. ``camera_target``
+    (three.js y-up coordinates) becomes the orbit center.
+    """
+    return """
+(function () {
+  var total = %d, handled = 0, released = false, cameraTarget = %s;
+  var query = new URLSearchParams(window.location.search);
+  var seek = query.has("t") ? parseFloat(query.get("t")) : NaN;
+  window.wbcStatus = "loading";
+  var hold = document.createElement("iframe");
+  hold.style.display = "none";
+  document.body.appendChild(hold);
+  var holdDoc = hold.contentDocument;
+  holdDoc.open();
+  holdDoc.write("<p>waiting for the scene</p>");
+  function release(status) {
+    if (released) { return; }
+    released = true;
+    window.wbcStatus = status;
+    document.documentElement.setAttribute("data-wbc-status", status);
+    holdDoc.close();
+  }
+  setTimeout(function () { release("timeout"); }, 30000);
+  function afterFrames(n, callback) {
+    if (n <= 0) { callback(); return; }
+    requestAnimationFrame(function () { afterFrames(n - 1, callback); });
+  }
+  function ready() {
+    if (cameraTarget !== null) {
+      viewer.controls.target.set(cameraTarget[0], cameraTarget[1], cameraTarget[2]);
+      viewer.controls.update();
+    }
+    var animator = viewer.animator;
+    if (pendingAnimation !== null) {
+      var options = pendingAnimation[1];
+      var play = options.play === undefined ? true : options.play;
+      options.play = true;  // actions must be running to be seeked
+      setAnimation(pendingAnimation[0], options);
+      if (!isNaN(seek)) {
+        animator.pause();
+        var t = Math.max(0, Math.min(animator.duration, seek));
+        animator.seek(t);
+        animator.display_progress(t);
+      } else if (!play) {
+        animator.pause();
+        animator.reset();
+      }
+    }
+    viewer.set_dirty();
+    afterFrames(3, function () { release(isNaN(seek) ? "playing" : "seeked"); });
+  }
+  window.wbcSeek = function (t) {
+    viewer.animator.pause();
+    viewer.animator.seek(t);
+    viewer.animator.display_progress(t);
+  };
+  // meshcat's page fetches every command (a data: URL) and handles it when its fetch resolves,
+  // in no fixed order, so the scene (and its draw order, visible where surfaces coincide)
+  // could differ between loads. The fetches hand their bytes over in document order instead.
+  var gates = [], issued = 0;
+  function gate(k) {
+    if (!gates[k]) {
+      var g = {};
+      g.promise = new Promise(function (resolve) { g.open = resolve; });
+      gates[k] = g;
+    }
+    return gates[k];
+  }
+  function oneDone() {
+    handled += 1;
+    gate(handled).open();
+    if (handled === total) { ready(); }
+  }
+  gate(0).open();
+  var realFetch = window.fetch.bind(window);
+  window.fetch = function (url) {
+    if (issued < total && typeof url === "string" &&
+        url.lastIndexOf("data:application/octet-binary;base64,", 0) === 0) {
+      var k = issued++;
+      var bytes = realFetch(url).then(function (res) { return res.arrayBuffer(); });
+      var ordered = gate(k).promise.then(function () { return bytes; });
+      ordered.catch(function (err) { console.error("meshcat command", k, err); oneDone(); });
+      return Promise.resolve({ arrayBuffer: function () { return ordered; } });
+    }
+    return realFetch.apply(window, arguments);
+  };
+  // The animation is loaded only once every static transform has been applied: three.js's mixer
+  // writes a property only when its value differs from the last one it wrote (or, at start,
+  // from the object's state), so a later set_transform would otherwise stick.
+  var pendingAnimation = null;
+  var setAnimation = viewer.set_animation.bind(viewer);
+  viewer.set_animation = function (animations, options) {
+    if (handled < total) { pendingAnimation = [animations, options || {}]; return; }
+    setAnimation(animations, options);
+  };
+  var handle = viewer.handle_command_bytearray.bind(viewer);
+  viewer.handle_command_bytearray = function (bytes) {
+    try { handle(bytes); } finally { oneDone(); }
+  };
+  if (total === 0) { requestAnimationFrame(ready); }
+})();
+""" % (n_commands, json.dumps(camera_target))  # noqa: UP031 (JavaScript braces)
+
+
+
