@@ -57,6 +57,7 @@ def test_paper_flat_has_549_knots_and_9333_variables(talos):
         scenario.schedule,
         talos.mass,
         momentum_bound="vertices",
+        objective="paper",  # the paper's variables only
         nominal_com_height=talos.nominal_com_height,
         regions="paper-box",
     )

@@ -259,9 +259,9 @@ def test_screenshots_show_robot_and_motion(exported):
     empty, t_empty, s_empty = _screenshot(exported["empty"], 0.2, out / "empty.png")
     early, t_early, s_early = _screenshot(exported["robot"], 0.2, out / "t0.2.png")
     late, t_late, s_late = _screenshot(exported["robot"], 1.5, out / "t1.5.png", dump_dom=True)
-    # The page released its load event because it seeked and drew, not on its 30 s fallback.
+    # The page released its load event because it seeked and drew, not on its 30 s fallback
+    # (its status, not a wall time: timing never decides a test on this shared machine).
     assert s_late == "seeked"
-    assert max(t_empty, t_early, t_late) < 25.0
     assert empty.shape == early.shape == (720, 1280, 3)
 
     # (a) Robot + terrain are drawn: many pixels differ from the empty scene.

@@ -147,11 +147,12 @@ def run_benchmarks(
     weights = CwcWeights()
     scenario = paper_flat(robot)
 
-    def planner_for(schedule, region):
+    def planner_for(schedule, region, objective="paper"):  # the paper's rows: eq. 23 exactly
         return CwcPlanner(schedule, robot.mass, robot.name, regions=region,
-                          nominal_com_height=robot.nominal_com_height)
+                          nominal_com_height=robot.nominal_com_height, objective=objective)
 
     flat = planner_for(scenario.schedule, "paper-box")
+    robust = planner_for(scenario.schedule, "paper-box", "robust")
     flat_boundary = BoundaryConditions(initial_com=scenario.initial_com)
     ellipsoid = planner_for(scenario.schedule, "paper-ellipsoid")
     sweep = {}
@@ -165,6 +166,9 @@ def run_benchmarks(
     # each backend's paper-flat runs back to back (after another solver, a plan starts with
     # cold caches: its build took 11 ms instead of 7); each scaling sweep interleaved
     groups = [[("paper-flat", flat, flat_boundary, solver)] for solver in solvers] + [
+        [("paper-flat-robust", robust, flat_boundary, solver)]
+        for solver in (DEFAULT_SOLVER, "piqp") if solver in solvers or solver == DEFAULT_SOLVER
+    ] + [
         [("paper-flat-ellipsoid", ellipsoid, flat_boundary, "clarabel")],
     ] + [
         [(f"scaling-{n}", *sweep[n], solver) for n in scaling] for solver in sweep_solvers

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 import warnings
@@ -63,12 +64,17 @@ def _plan(args) -> int:
             robot.mass,
             robot.name,
             regions=region_of_kind(args.region or scenario.region, scenario.region),
-            margin_lower_bound=scenario.margin_lower_bound,
+            margin_lower_bound=scenario.margin_lower_bound
+            if args.margin_floor is None
+            else args.margin_floor,
             nominal_com_height=robot.nominal_com_height,
+            objective=args.objective,
         )
         plan = planner.plan(
             BoundaryConditions(initial_com=scenario.initial_com), solver=args.solver
         )
+        for line in planner.low_margin_warnings(plan):
+            print(f"WARNING low margin: {line}", file=sys.stderr)
     print(plan.summary())
     print(f"wrote {plan.save(args.out)}")
     return 0
@@ -87,6 +93,8 @@ def _walk(args) -> int:
         out=args.out,
         html=not args.no_html,
         progress=True,
+        objective=args.objective,
+        margin_floor=args.margin_floor or 0.0,
     )
     print(result.summary())
     if args.live:
@@ -136,6 +144,36 @@ SOLVER_HELP = (
 )
 
 
+def _margin(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number (a margin, e.g. 5)") from None
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected a finite margin >= 0 (0 is the CWC criterion, eq. 4)"
+        )
+    return value
+
+
+def _objective_options(parser: argparse.ArgumentParser, floor_default: str) -> None:
+    parser.add_argument(
+        "--objective",
+        default="robust",
+        choices=["robust", "paper"],
+        help="CWC objective: robust (the smallest margin first, a centred, level, calm CoM) or "
+        "paper (eq. 23 exactly) (default: robust)",
+    )
+    parser.add_argument(
+        "--margin-floor",
+        type=_margin,
+        default=None,
+        metavar="X",
+        help=f"every knot's CWC margin must reach X (default: {floor_default}); a plan whose "
+        "smallest margin is at or below 1%% of the robot's weight prints a warning",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``wholebody-cwc``."""
     parser = argparse.ArgumentParser(
@@ -169,6 +207,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="CoM region of the CWC planner (default: derived; gait-box on the tilted course)",
     )
     walk.add_argument("--solver", default=None, help=SOLVER_HELP)
+    _objective_options(walk, "0")
     walk.add_argument(
         "--out", type=Path, default=Path("out/walk"), help="output folder (default: out/walk)"
     )
@@ -190,6 +229,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--planner", default="cwc", choices=["cwc", "zmp"], help="planner (default: cwc)"
     )
     plan.add_argument("--solver", default=None, help=SOLVER_HELP)
+    _objective_options(plan, "the scenario's: 0 on paper-flat, 5 on paper-tilted")
     plan.add_argument(
         "--region",
         default=None,

@@ -82,6 +82,7 @@ def _plan_cwc(scenario, name: str, margin_lower_bound: float, repeat: int):
         regions=_REGIONS[name],
         nominal_com_height=robot.nominal_com_height,
         margin_lower_bound=margin_lower_bound,
+        objective="paper",  # the paper's experiment: eq. 23 exactly
     )
     boundary = BoundaryConditions(initial_com=scenario.initial_com)
     plan = planner.plan(boundary)

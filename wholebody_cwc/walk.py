@@ -42,6 +42,7 @@ class WalkResult:
         report: Pinocchio consistency report of the motion against the plan.
         paths: Written files by kind.
         stage_times: Wall time of every stage [s].
+        warnings: Low-margin warnings of the plan (one line a phase; empty when none).
     """
 
     robot: Humanoid
@@ -53,6 +54,7 @@ class WalkResult:
     report: object
     paths: dict = field(default_factory=dict)
     stage_times: dict = field(default_factory=dict)
+    warnings: list = field(default_factory=list)
 
     def summary(self) -> str:
         """Short text: knots, solve time, margin, friction, tracking errors, stage times."""
@@ -71,6 +73,7 @@ class WalkResult:
             f"k_G RMS error {rep.momentum_error_rms:.3f} kg m^2/s",
             "  stages     " + ", ".join(f"{k} {v:.2f} s" for k, v in self.stage_times.items()),
         ]
+        lines[3:3] = [f"  WARNING    low margin: {line}" for line in self.warnings]
         if self.paths:
             lines.append("  wrote      " + ", ".join(str(p) for p in self.paths.values()))
         return "\n".join(lines)
@@ -279,6 +282,9 @@ def run_walk(
     out: str | Path | None = "out/walk",
     html: bool = True,
     progress: bool = True,
+    objective: str = "robust",
+    margin_floor: float = 0.0,
+    warn_margin: float | None = None,
 ) -> WalkResult:
     """Plan and track a walk, and write its files.
 
@@ -296,6 +302,13 @@ def run_walk(
             angular momentum grows tenfold; the gait box's reachability is checked by the
             tracking (Pinocchio report), not by construction.
         solver: QP backend of the CWC planner (None: its default for the region kind).
+        objective: ``robust`` (default: the smallest margin first, a centred, level, calm CoM)
+            or ``paper`` (eq. 23 exactly); see :class:`~wholebody_cwc.CwcWeights`.
+        margin_floor: ε_min [wrench norm] every knot of the CWC plan must reach (0: the CWC
+            criterion, eq. 4); an unreachable floor raises :class:`PlanningError` naming the
+            phase.
+        warn_margin: Margin at or below which the plan's knots are reported in
+            ``result.warnings`` (None: 1 % of the robot's weight m|g| [N]).
         out: Output folder, or None to write nothing.
         html: Write the Meshcat animation (loads meshes, the slowest stage).
         progress: Progress bar over the tracking.
@@ -325,6 +338,7 @@ def run_walk(
 
     default_region = "gait-box" if terrain == "tilted" else "derived"
     region = region_of_kind(region or default_region, default_region)
+    warnings = []
     if planner == "cwc":
         cwc = CwcPlanner(
             schedule,
@@ -332,9 +346,18 @@ def run_walk(
             humanoid.name,
             regions=region,
             nominal_com_height=humanoid.nominal_com_height,
+            objective=objective,
+            margin_lower_bound=margin_floor,
         )
         lap("cones")
-        plan = cwc.plan(BoundaryConditions(initial_com=initial_com), solver=solver)
+        # the walk ends at rest, centred over the final stance at the nominal CoM height
+        final_com = schedule.phases[-1].support_center + [0.0, 0.0, humanoid.nominal_com_height]
+        if not cwc.regions[-1].contains(final_com, 0.0):
+            final_com = None  # outside the last phase's region: left free
+        plan = cwc.plan(
+            BoundaryConditions(initial_com=initial_com, final_com=final_com), solver=solver
+        )
+        warnings = cwc.low_margin_warnings(plan, warn_margin)
     else:
         plan = plan_zmp(
             schedule,
@@ -350,7 +373,8 @@ def run_walk(
     report = motion.consistency_report(humanoid, plan)
     lap("tracking")
 
-    result = WalkResult(humanoid, ground, schedule, plan, evaluation, motion, report)
+    result = WalkResult(humanoid, ground, schedule, plan, evaluation, motion, report,
+                        warnings=warnings)
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)

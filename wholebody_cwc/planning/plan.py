@@ -133,6 +133,12 @@ class CentroidalPlan:
     def at(self, time) -> dict[str, np.ndarray]:
         """Trajectory at any time(s) [s], consistent with eq. 11.
 
+        One time convention everywhere (this method, :func:`~wholebody_cwc.evaluate_trajectory`,
+        the tracker and the plan file): knot k > 0 stands for the interval ``(t[k-1], t[k]]``,
+        over which r̈[k] and k̇_O[k] act (backward Euler). At a knot time ``t[k]`` this returns
+        knot k's values exactly (``at(plan.t)`` reproduces the knots, so evaluating a plan at
+        its own knot times recovers its margins); r, ṙ and k_O are continuous.
+
         Args:
             time: Scalar or array of times within ``[t[0], t[-1]]`` [s].
 
@@ -150,7 +156,9 @@ class CentroidalPlan:
                 f"time {times.min()}..{times.max()} s is outside the plan "
                 f"[{self.t[0]}, {self.t[-1]}] s."
             )
-        i = np.clip(np.searchsorted(self.t, times, side="right") - 1, 0, self.n_knots - 2)
+        # knot k stands for the interval (t[k-1], t[k]] (eq. 11, backward Euler): a time in it,
+        # its end included, takes r̈[k] and k̇_O[k]; a time within 1e-9 s of a knot is that knot
+        i = np.clip(np.searchsorted(self.t, times - 1e-9, side="right") - 1, 0, self.n_knots - 2)
         tau = (times - self.t[i])[:, None]
         acceleration = self.rdd[i + 1]
         k_dot = self.k_O_dot[i + 1]

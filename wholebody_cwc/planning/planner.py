@@ -19,7 +19,7 @@ from ..solvers.base import QpBackend
 from ..solvers.registry import get_backend
 from .plan import CentroidalPlan, phase_records
 from .problem import BoundaryConditions, CwcProblem
-from .weights import CwcWeights
+from .weights import OBJECTIVES, CwcWeights
 
 #: Default QP backend: the fastest one that meets the accuracy bar (docs/solvers.md).
 DEFAULT_SOLVER = "knot-ipm"
@@ -181,6 +181,9 @@ class CwcPlanner:
         margin_lower_bound: ε_min [wrench norm]; 0 enforces the CWC criterion (eq. 4).
         gravity: g [m/s^2].
         cache: A :class:`WrenchConeCache` to share cones between planners.
+        objective: ``"robust"`` (default: the smallest margin first, then the sum, with a
+            centred, level, calm CoM where margins tie; :class:`CwcWeights`) or ``"paper"``
+            (eq. 23 exactly, as in the paper's experiments).
     """
 
     def __init__(
@@ -198,9 +201,17 @@ class CwcPlanner:
         margin_lower_bound: float = 0.0,
         gravity: np.ndarray = GRAVITY,
         cache: WrenchConeCache | None = None,
+        objective: str = "robust",
     ):
         """Compute the cones and regions of every phase (see the class docstring)."""
         start = time.perf_counter()
+        if objective not in OBJECTIVES:
+            raise InvalidInputError(
+                f"objective = {objective!r}; expected one of {', '.join(OBJECTIVES)} "
+                "('robust': worst margin first; 'paper': eq. 23 exactly)."
+            )
+        self.objective = objective
+        self.nominal_com_height = nominal_com_height
         self.schedule = schedule
         self.mass = float(mass)
         self.robot = robot
@@ -292,6 +303,10 @@ class CwcPlanner:
     ) -> CwcProblem:
         """The QP builder for this planner (cached by structure; data updated in place)."""
         key = (relax, tuple(sorted(name for name, _, _ in boundary.pinned())))
+        if not isinstance(weights, CwcWeights):
+            raise InvalidInputError(
+                f"weights = {weights!r}; expected a CwcWeights (e.g. CwcWeights(margin=2))."
+            )
         problem = self._problems.get(key)
         if problem is None:
             start = time.perf_counter()
@@ -308,6 +323,8 @@ class CwcPlanner:
                 self.margin_lower_bound,
                 self.gravity,
                 relax,
+                objective=self.objective,
+                nominal_com_height=self.nominal_com_height,
             )
             self.build_time_s = time.perf_counter() - start
             self._problems[key] = problem
@@ -328,7 +345,8 @@ class CwcPlanner:
 
         Args:
             boundary: Boundary conditions (default: :meth:`default_boundary`).
-            weights: Objective weights (eq. 23).
+            weights: Objective weights; None: :meth:`CwcWeights.defaults` of the planner's
+                objective.
             solver: Backend name (``"piqp"``, ``"proxsuite"``, ``"clarabel"``) or instance;
                 None picks :data:`DEFAULT_SOLVER` (polytopes) or :data:`DEFAULT_SOCP_SOLVER`
                 (ellipsoids).
@@ -344,7 +362,7 @@ class CwcPlanner:
                 likely cause), or the solver failed.
         """
         boundary = boundary or self.default_boundary()
-        weights = weights or CwcWeights()
+        weights = CwcWeights.defaults(self.objective) if weights is None else weights
         if solver is None:
             solver = DEFAULT_SOCP_SOLVER if self.is_ellipsoidal else DEFAULT_SOLVER
         backend = get_backend(solver)
@@ -391,7 +409,7 @@ class CwcPlanner:
                 "kind": "ellipsoid" if problem.ellipsoid else "polytope",
                 "per_phase": [r.to_dict() for r in self.regions],
             },
-            weights=problem.weights.to_dict(),
+            weights=problem.weights.to_dict(problem.objective),
             disturbance_points=self.disturbance_points.copy(),
             disturbance_norm=self.disturbance_norm.copy(),
             boundary=problem.boundary.to_dict(),
@@ -408,7 +426,7 @@ class CwcPlanner:
                 "n_auxiliary_variables": problem.n_auxiliary_variables,
                 "n_constraints": problem.qp().n_constraints,
                 "rows": problem.row_counts,
-                "objective": problem.qp().objective(solution.x),
+                "objective": problem.qp().objective(solution.x) + problem.objective_constant,
                 "residuals": {"equality": equality, "inequality": inequality, "bounds": bound},
             },
             extra={
@@ -419,6 +437,11 @@ class CwcPlanner:
                 "friction_pyramid": {"n_edges": self.n_edges, "kind": self.pyramid},
                 "integration": "eq. 11: backward Euler on rdd and k_O_dot, midpoint on rd",
                 "relaxed": problem.relax,
+                "objective": problem.objective,
+                **({"worst_margin": float(values["worst_margin"][0]),
+                    "com_target_height": float(problem.com_targets()[0, 2]
+                                               - problem._support[0, 2])}
+                   if problem.robust else {}),
             },
         )
 
@@ -480,6 +503,49 @@ class CwcPlanner:
         if result.status == 2:  # region empty
             return -np.inf
         return float(-result.fun) if result.status == 0 else np.inf
+
+    def low_margin_warnings(
+        self, plan: CentroidalPlan, threshold: float | None = None
+    ) -> list[str]:
+        """One line per phase where ``plan``'s margin is at or below ``threshold``, with the cause.
+
+        Args:
+            plan: A plan of this planner.
+            threshold: Margin [wrench norm] at or below which a knot is reported; None: 1 % of
+                the robot's weight m|g| [N] (a disturbance of 1 % of the weight tips or slides
+                the robot there).
+
+        Returns:
+            Lines naming the phase, its knots (first-last, count), the smallest margin and the
+            likely cause: *static* when even at rest the phase's best margin (an LP over its
+            CoM region) is that low (friction, tilt or the region limit it), else *dynamic*
+            (the motion through the phase uses the margin up: slower steps, the robust
+            objective or a margin floor help).
+        """
+        limit = 0.01 * self.mass * float(np.linalg.norm(self.gravity)) if threshold is None else (
+            float(threshold))
+        low = np.flatnonzero(plan.margin <= limit)
+        lines = []
+        for phase_index in np.unique(plan.phase[low]):
+            knots = low[plan.phase[low] == phase_index]
+            phase = self.schedule.phases[int(phase_index)]
+            static = self._static_margin(int(phase_index))
+            if static <= limit:
+                cause = (
+                    f"static: at rest the best margin of this phase is {static:.2f} "
+                    f"({self._static_cause(int(phase_index))})"
+                )
+            else:
+                cause = (
+                    f"dynamic: at rest this phase reaches {static:.2f}; the motion through it "
+                    "uses the margin up (slower steps, objective='robust' or a margin floor help)"
+                )
+            lines.append(
+                f"phase {int(phase_index)} ({phase.describe()}): margin "
+                f"{plan.margin[knots].min():.2f} <= {limit:.2f} at {len(knots)} knot(s) "
+                f"{int(knots[0])}-{int(knots[-1])}; {cause}"
+            )
+        return lines
 
     def _static_cause(self, phase_index: int) -> str:
         from scipy.optimize import linprog

@@ -19,7 +19,18 @@ Constraints:
   margin (a wrench outside the cone: sliding or tipping) would be allowed;
 * boundary conditions (see :class:`BoundaryConditions`).
 
-Objective, eq. 23: ``Σ_i -c_ε ε[i] + c_s s[i] + c_r̈ |r̈[i]|²``.
+Objective, eq. 23: ``Σ_i -c_ε ε[i] + c_s s[i] + c_r̈ |r̈[i]|²`` (``objective="paper"``), or
+the robust objective (``objective="robust"``, :class:`CwcWeights`), which adds 7 auxiliary
+variables a knot, all knot-banded (so the knot-structured backend keeps its linear cost):
+
+* ``z[i]`` [wrench norm], one copy a knot of the walk's smallest margin ε_min: ``z[i] <= ε[i]``
+  (one row a knot) and ``z[i+1] = z[i]`` (one equality an interval) make every copy the same
+  ε_min without a dense column; the cost ``-c_min z[i]`` at every knot is ``-c_min N ε_min``;
+* ``j[i]`` [m/s^2] = ``r̈[i] - r̈[i-1]`` and ``j_k[i]`` [N m] = ``k̇_O[i] - k̇_O[i-1]`` (3 + 3
+  equalities an interval; ``j[0] = j_k[0] = 0`` at the optimum), penalized by ``c_j |j|²`` and
+  ``c_k |j_k|²``: the differences of consecutive knots without cost terms between knots;
+* the CoM's distance to the centre of the stance soles (x, y) and to the nominal height above
+  them: diagonal ``c_c``, ``c_h`` on r plus a linear term (constants dropped from the objective).
 """
 
 from __future__ import annotations
@@ -37,7 +48,7 @@ from ..geometry.spatial import GRAVITY, skew
 from ..regions.ellipsoid import ComEllipsoid
 from ..regions.polytope import ComPolytope
 from ..solvers.base import QpProblem
-from .weights import CwcWeights
+from .weights import OBJECTIVES, CwcWeights
 
 #: Offsets of the paper's 17 variables inside a knot block.
 R, RD, RDD, K, KD, EPS, S = 0, 3, 6, 9, 12, 15, 16
@@ -209,6 +220,10 @@ class CwcProblem:
         relax: Soften the margin lower bound and the CoM region with penalized slacks (one
             ``σ_ε[i] >= 0`` [wrench norm] and one ``σ_r[i] >= 0`` [m] a knot).
         relax_penalty: Penalty on the slacks [1/N and 1/m], large.
+        objective: ``"robust"`` (default: worst margin first, regularized; module docstring)
+            or ``"paper"`` (eq. 23 exactly, the paper's variables and rows only).
+        nominal_com_height: h [m], the CoM height above the stance soles that the robust
+            objective prefers; None: the initial CoM's height above the first phase's soles.
     """
 
     def __init__(
@@ -226,9 +241,23 @@ class CwcProblem:
         gravity: np.ndarray = GRAVITY,
         relax: bool = False,
         relax_penalty: float = 1e4,
+        objective: str = "robust",
+        nominal_com_height: float | None = None,
     ):
         """Assemble the sparse matrices (see the class docstring for the arguments)."""
         n = schedule.n_knots
+        if objective not in OBJECTIVES:
+            raise InvalidInputError(
+                f"objective = {objective!r}; expected one of {', '.join(OBJECTIVES)} "
+                "('paper' is eq. 23 exactly)."
+            )
+        if nominal_com_height is not None and not (
+            np.isfinite(nominal_com_height) and nominal_com_height > 0
+        ):
+            raise InvalidInputError(
+                f"nominal_com_height = {nominal_com_height} m; expected a height > 0 of the CoM "
+                "above the soles (e.g. Humanoid.nominal_com_height), or None."
+            )
         if len(cones) != len(schedule.phases) or len(regions) != len(schedule.phases):
             raise InvalidInputError(
                 f"{len(cones)} cones and {len(regions)} regions for {len(schedule.phases)} "
@@ -265,12 +294,19 @@ class CwcProblem:
         self.margin_lower_bound = float(margin_lower_bound)
         self.relax = relax
         self.relax_penalty = relax_penalty
+        self.objective = objective
+        self.robust = objective == "robust"
+        self.nominal_com_height = None if nominal_com_height is None else float(nominal_com_height)
         aux = 6 if self.reduced else (4 if self.ellipsoid else 0)
-        self.block = PAPER_VARIABLES_PER_KNOT + aux + (2 if relax else 0)
+        offset = PAPER_VARIABLES_PER_KNOT + aux
+        if self.robust:  # z (1), j (3), j_k (3): see the module docstring
+            self._z, self._jerk, self._kd_change = offset, offset + 1, offset + 4
+            offset += 7
+        self._eps_slack = offset
+        self._region_slack = offset + 1
+        self.block = offset + (2 if relax else 0)
         self.n_knots = n
         self.n_variables = n * self.block
-        self._eps_slack = PAPER_VARIABLES_PER_KNOT + aux
-        self._region_slack = self._eps_slack + 1
         self._build_structure({name for name, _, _ in boundary.pinned()})
         self.update(boundary=boundary, weights=weights)
 
@@ -298,6 +334,8 @@ class CwcProblem:
     def _build_structure(self, pinned: set[str]) -> None:
         """Assemble A, b, G, h (the boundary rows of the ``pinned`` quantities only)."""
         equality = self._integration_rows()
+        if self.robust:
+            equality = _stacked_csr([equality, self._robust_link_rows()], self.n_variables)
         # boundary rows (one entry each; values filled by update()), then A in CSC
         self._boundary_slices = []
         row = equality.shape[0]
@@ -331,10 +369,15 @@ class CwcProblem:
             )
         if self.relax:
             blocks["margin_floor"] = self._margin_floor_rows()
+        if self.robust:
+            blocks["worst_margin"] = self._worst_margin_rows()
         # CSR: the rows are built row-wise; backends that want CSC convert (PIQP, Clarabel)
         self.G = _stacked_csr([blk[0] for blk in blocks.values()], self.n_variables)
         self.h = np.concatenate([blk[1] for blk in blocks.values()])
-        self.row_counts = {"integration": equality.shape[0], "boundary": row - equality.shape[0]}
+        self.row_counts = {"integration": 9 * (self.n_knots - 1),
+                           "boundary": row - equality.shape[0]}
+        if self.robust:
+            self.row_counts["robust_links"] = 7 * (self.n_knots - 1)
         self.row_counts.update({name: blk[0].shape[0] for name, blk in blocks.items()})
         if self.soc is not None:
             self.row_counts["second_order_cones"] = self.soc[0].shape[0]
@@ -346,6 +389,35 @@ class CwcProblem:
         else:
             self.x_lb[self.index(EPS)] = self.margin_lower_bound
         self._rdd = self.indices3(RDD).ravel()
+        phase = self.schedule.phase_of_knot
+        self._support = np.array([p.support_center for p in self.schedule.phases])[phase]
+
+    def _robust_link_rows(self) -> sp.csr_matrix:
+        """Robust objective: 7 equality rows an interval (all = 0; CSR, fixed pattern).
+
+        ``z[i+1] - z[i] = 0``, ``j[i+1] - r̈[i+1] + r̈[i] = 0``, ``j_k[i+1] - k̇_O[i+1] + k̇_O[i] = 0``.
+        """
+        n, nxt = self.n_knots, self.block
+        offsets = [[nxt + self._z, self._z]]
+        values = [[1.0, -1.0]]
+        for first, of in ((self._jerk, RDD), (self._kd_change, KD)):
+            for axis in range(3):
+                offsets.append([nxt + first + axis, nxt + of + axis, of + axis])
+                values.append([1.0, -1.0, 1.0])
+        widths = [len(o) for o in offsets]
+        columns = np.concatenate(offsets)[None, :] + self.block * np.arange(n - 1)[:, None]
+        data = np.tile(np.concatenate(values), n - 1)
+        indptr = np.concatenate([[0], np.cumsum(np.tile(widths, n - 1))])
+        return sp.csr_matrix(
+            (data, columns.ravel().astype(np.int32), indptr.astype(np.int32)),
+            (7 * (n - 1), self.n_variables),
+        )
+
+    def _worst_margin_rows(self):
+        """Robust objective: ``z[i] - ε[i] <= 0`` at every knot (z: the walk's smallest margin)."""
+        return _tiled_csr(np.zeros(self.n_knots, dtype=int), np.ones(1, dtype=int),
+                          np.array([[1.0, -1.0]]), np.array([self._z, EPS]), self.block,
+                          self.n_variables, np.zeros(1))
 
     def _integration_rows(self) -> sp.csr_matrix:
         """Eq. 11 for i = 0..N-2: 9 rows an interval, all equal to 0 (CSR, fixed pattern)."""
@@ -604,7 +676,15 @@ class CwcProblem:
                 self.b[rows] = getattr(boundary, name)
             self.boundary = boundary
         if weights is not None:
+            if not isinstance(weights, CwcWeights):
+                raise InvalidInputError(
+                    f"weights = {weights!r}; expected a CwcWeights (e.g. CwcWeights(margin=2))."
+                )
             self.weights = weights
+        if weights is None and not (self.robust and boundary is not None):
+            return
+        weights = self.weights
+        if not self.robust:
             # diagonal, on r̈ only: CSC directly (one entry in each r̈ column)
             value = 2.0 * weights.com_acceleration
             columns = np.sort(self._rdd) if value != 0.0 else np.zeros(0, dtype=int)
@@ -615,11 +695,50 @@ class CwcProblem:
                 (self.n_variables, self.n_variables),
             )
             self.c = np.zeros(self.n_variables)
-            self.c[self.index(EPS)] = -weights.margin
-            self.c[self.index(S)] = weights.momentum
-            if self.relax:
-                self.c[self.index(self._eps_slack)] = self.relax_penalty
-                self.c[self.index(self._region_slack)] = self.relax_penalty
+        else:
+            self._robust_cost(weights)
+        self.c[self.index(EPS)] = -weights.margin
+        self.c[self.index(S)] = weights.momentum
+        if self.relax:
+            self.c[self.index(self._eps_slack)] = self.relax_penalty
+            self.c[self.index(self._region_slack)] = self.relax_penalty
+
+    def com_targets(self) -> np.ndarray:
+        """The robust objective's CoM target per knot [m] (N, 3): ``c[i] + (0, 0, h)``."""
+        h = self.nominal_com_height
+        if h is None:
+            h = float(self.boundary.initial_com[2] - self._support[0, 2])
+        return self._support + np.array([0.0, 0.0, h])
+
+    @property
+    def objective_constant(self) -> float:
+        """The constant that the QP's objective leaves out (the robust objective's targets)."""
+        if not self.robust:
+            return 0.0
+        w = self.weights
+        target = self.com_targets()
+        return float(w.com_centering * np.sum(target[:, :2] ** 2)
+                     + w.com_height * np.sum(target[:, 2] ** 2))
+
+    def _robust_cost(self, weights: CwcWeights) -> None:
+        """P (diagonal) and c of the robust objective, but for the ε, s and slack entries."""
+        diagonal = np.zeros(self.n_variables)
+        diagonal[self._rdd] = 2.0 * weights.com_acceleration
+        r = self.indices3(R)
+        target = self.com_targets()
+        quadratic = np.array([weights.com_centering, weights.com_centering, weights.com_height])
+        diagonal[r] = 2.0 * quadratic
+        diagonal[self.indices3(self._jerk)] = 2.0 * weights.com_jerk
+        diagonal[self.indices3(self._kd_change)] = 2.0 * weights.momentum_rate_change
+        columns = np.flatnonzero(diagonal)
+        self.P = sp.csc_matrix(
+            (diagonal[columns], columns.astype(np.int32),
+             np.searchsorted(columns, np.arange(self.n_variables + 1)).astype(np.int32)),
+            (self.n_variables, self.n_variables),
+        )
+        self.c = np.zeros(self.n_variables)
+        self.c[r] = -2.0 * quadratic * target
+        self.c[self.index(self._z)] = -weights.worst_margin
 
     def qp(self) -> QpProblem:
         """The assembled QP (shares arrays with this builder)."""
@@ -636,6 +755,8 @@ class CwcProblem:
         }
         out["margin"] = x[self.index(EPS)]
         out["s"] = x[self.index(S)]
+        if self.robust:
+            out["worst_margin"] = x[self.index(self._z)]
         if self.relax:
             out["margin_slack"] = x[self.index(self._eps_slack)]
             out["region_slack"] = x[self.index(self._region_slack)]

@@ -34,6 +34,10 @@ def _facets(points: np.ndarray, edges: list[np.ndarray]) -> np.ndarray:
 def build_reference(plan: dict):
     """Cvxpy problem of the plan file ``plan`` (a dict as written by ``CentroidalPlan.save``).
 
+    Written independently of :mod:`wholebody_cwc.planning.problem`: eq. 23, or the robust
+    objective in its literal max-min form (``cp.min`` of the margins instead of the planner's
+    chained copies), from the plan file alone.
+
     Returns:
         ``(problem, variables)`` with variables ``r, rd, rdd, k_O, k_O_dot, eps, s`` (cvxpy).
     """
@@ -147,11 +151,28 @@ def build_reference(plan: dict):
             bound = k[knots] @ SIGNS.T - m * rd[knots] @ np.cross(SIGNS, vertex).T
             cons.append(bound <= cp.reshape(s[knots], (len(knots), 1), order="C"))
     w = plan["weights"]
-    objective = cp.Minimize(
+    cost = (
         -w["margin"] * cp.sum(eps)
         + w["momentum"] * cp.sum(s)
         + w["com_acceleration"] * cp.sum_squares(rdd)
     )
+    if plan.get("objective", "paper") == "robust":
+        # the literal max-min form: -c_min N min_i ε_i (cvxpy's concave min), and the
+        # regularization toward the centre of the stance soles at the recorded height
+        centres = np.array([
+            np.mean([np.mean(c["points"], axis=0) for c in data["contacts"]], axis=0)
+            for data in plan["phases"]
+        ])[phase]
+        target = centres + np.array([0.0, 0.0, float(plan["com_target_height"])])
+        cost = (
+            cost
+            - w["worst_margin"] * n * cp.min(eps)
+            + w["com_centering"] * cp.sum_squares(r[:, :2] - target[:, :2])
+            + w["com_height"] * cp.sum_squares(r[:, 2] - target[:, 2])
+            + w["com_jerk"] * cp.sum_squares(rdd[1:] - rdd[:-1])
+            + w["momentum_rate_change"] * cp.sum_squares(kd[1:] - kd[:-1])
+        )
+    objective = cp.Minimize(cost)
     variables = {"r": r, "rd": rd, "rdd": rdd, "k_O": k, "k_O_dot": kd, "eps": eps, "s": s}
     return cp.Problem(objective, cons), variables
 
