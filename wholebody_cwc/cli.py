@@ -95,6 +95,7 @@ def _walk(args) -> int:
         progress=True,
         objective=args.objective,
         margin_floor=args.margin_floor or 0.0,
+        footsteps=args.footsteps,
     )
     print(result.summary())
     if args.live:
@@ -207,6 +208,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="CoM region of the CWC planner (default: derived; gait-box on the tilted course)",
     )
     walk.add_argument("--solver", default=None, help=SOLVER_HELP)
+    walk.add_argument(
+        "--footsteps",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="your course instead of --terrain: a TOML/JSON file with terrain surfaces, "
+        "footsteps, friction and per-step durations (docs/terrain.md; e.g. "
+        "examples/tilted_stones.toml)",
+    )
     _objective_options(walk, "0")
     walk.add_argument(
         "--out", type=Path, default=Path("out/walk"), help="output folder (default: out/walk)"

@@ -285,6 +285,7 @@ def run_walk(
     objective: str = "robust",
     margin_floor: float = 0.0,
     warn_margin: float | None = None,
+    footsteps=None,
 ) -> WalkResult:
     """Plan and track a walk, and write its files.
 
@@ -294,13 +295,9 @@ def run_walk(
             ``stairs``.
         steps: Number of footsteps (flat default 6; other terrains: all their footholds).
         planner: ``cwc`` or ``zmp``.
-        region: CoM region of the CWC planner (a name of ``cwc_planner.REGION_NAMES``, or
-            ``polytope`` / ``ellipsoid``: that kind of the default region); None:
-            ``derived``, but ``gait-box`` on the tilted course: there the derived region
-            (kinematic ∩ gait box) leaves Talos's 0.45 s double supports no feasible transition,
-            and the kinematic region alone makes the |k_G|_1 bound so loose that the plan's
-            angular momentum grows tenfold; the gait box's reachability is checked by the
-            tracking (Pinocchio report), not by construction.
+        region: CoM region of the CWC planner (a name of ``planner.REGION_NAMES``, or
+            ``polytope`` / ``ellipsoid``: that kind of the default region); None: ``derived``
+            (the robot's kinematic CoM region ∩ a gait box) on every course.
         solver: QP backend of the CWC planner (None: its default for the region kind).
         objective: ``robust`` (default: the smallest margin first, a centred, level, calm CoM)
             or ``paper`` (eq. 23 exactly); see :class:`~wholebody_cwc.CwcWeights`.
@@ -309,6 +306,10 @@ def run_walk(
             phase.
         warn_margin: Margin at or below which the plan's knots are reported in
             ``result.warnings`` (None: 1 % of the robot's weight m|g| [N]).
+        footsteps: The user's course instead of a built-in terrain: a course file path (TOML or
+            JSON: terrain surfaces, footsteps, friction, per-step durations; docs/terrain.md)
+            or a :class:`~wholebody_cwc.contact.course.Course`. ``terrain`` and ``steps`` are
+            then not used (``steps`` must stay None).
         out: Output folder, or None to write nothing.
         html: Write the Meshcat animation (loads meshes, the slowest stage).
         progress: Progress bar over the tracking.
@@ -332,11 +333,24 @@ def run_walk(
         clock = now
 
     humanoid = robot if isinstance(robot, Humanoid) else Humanoid.from_name(robot)
-    ground, left, right, schedule = walk_schedule(terrain, humanoid, steps)
+    if footsteps is not None:
+        from .contact.course import Course, load_course
+        from .contact.terrain import Terrain
+
+        if steps is not None:
+            raise InvalidInputError(
+                f"steps = {steps} with a course file: the file gives the footsteps; drop steps."
+            )
+        course = footsteps if isinstance(footsteps, Course) else load_course(footsteps, humanoid)
+        schedule = course.schedule()
+        left, right = course.initial_left, course.initial_right
+        ground = course.terrain or Terrain.flat()
+    else:
+        ground, left, right, schedule = walk_schedule(terrain, humanoid, steps)
     initial_com = humanoid.nominal_com_over(left, right)
     lap("loading")
 
-    default_region = "gait-box" if terrain == "tilted" else "derived"
+    default_region = "derived"
     region = region_of_kind(region or default_region, default_region)
     warnings = []
     if planner == "cwc":

@@ -105,6 +105,13 @@ def _intersect(kinematic: ComPolytope, box: ComPolytope) -> ComPolytope | None:
     return ComPolytope(a, b, vertices)
 
 
+#: Horizontal size of the single-support gait box, relative to the double-support one: the CoM
+#: passes between the feet at lift-off and touch-down, at the box's back and front edges (with
+#: 1.0, Talos's 0.45 s double supports between 15 deg blocks have no feasible transition: the
+#: trailing leg reaches 4 mm into the next single support's box).
+SINGLE_SUPPORT_BOX_SCALE = 1.3
+
+
 def gait_boxes(
     schedule: ContactSchedule,
     nominal_com_height: float | None,
@@ -113,7 +120,8 @@ def gait_boxes(
     """Per phase, the paper's box widened vertically: the global bound of the derived region.
 
     Horizontally the paper's box scaled to the robot, a ``0.3 h / 0.8`` m square around the
-    middle of the stance soles, or in double support, when ``kinematic`` regions are given, around
+    middle of the stance soles (in single support :data:`SINGLE_SUPPORT_BOX_SCALE` times
+    larger), or in double support, when ``kinematic`` regions are given, around
     the middle of their vertices (with feet far apart at different heights the reachable CoMs lie
     off the soles' middle); vertically from ``0.85 h`` to ``1.1 h`` above the *lowest* stance sole
     (h: nominal CoM height; the paper's box spans 0.94 h to 1.06 h above the soles' middle, which is
@@ -128,7 +136,10 @@ def gait_boxes(
             center[:2] = kinematic[index].vertices[:, :2].mean(axis=0)
         low = min(float(np.min(c.points[:, 2])) for c in phase.contacts)
         z0, z1 = low + 0.85 * h, low + 1.1 * h
-        out.append(ComPolytope.box([center[0], center[1], 0.5 * (z0 + z1)], [side, side, z1 - z0]))
+        width = side * (SINGLE_SUPPORT_BOX_SCALE if phase.kind == "single" else 1.0)
+        out.append(
+            ComPolytope.box([center[0], center[1], 0.5 * (z0 + z1)], [width, width, z1 - z0])
+        )
     return out
 
 

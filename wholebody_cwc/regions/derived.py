@@ -13,7 +13,7 @@ import numpy as np
 from ..contact.schedule import ContactSchedule
 from ..exceptions import GeometryError, InvalidInputError
 from ..geometry.polytope import cdd_facets, cdd_vertices, chebyshev_radius, prune_vertices
-from ..robot.humanoid import Humanoid
+from ..robot.humanoid import FEET, Humanoid
 from .cache import load_foot_regions
 from .foot_region import FootCoMRegion
 from .polytope import ComPolytope
@@ -63,18 +63,57 @@ def intersect_placed(
     return a_out, b_out, vertices
 
 
+#: How a per-foot polytope is placed on a sole (see :func:`derived_regions`).
+PLACEMENTS = ("upright", "pose")
+
+
+def ankle_offsets(humanoid: Humanoid) -> dict[str, np.ndarray]:
+    """The ankle (the sole frame's parent joint) in each sole's frame [m] (3,) per foot."""
+    out = {}
+    for foot in FEET:
+        frame = humanoid.model.frames[humanoid.frame_id(humanoid.sole_frame(foot))]
+        out[foot] = np.array(frame.placement.inverse().translation)
+    return out
+
+
+def upright_pose(position, rotation, ankle) -> tuple[np.ndarray, np.ndarray]:
+    """The pose at which to place a flat-sole polytope for a (possibly tilted) sole.
+
+    The per-foot polytopes were explored with the sole flat and the pelvis upright. On a tilted
+    face the pelvis stays upright and the ankle takes the tilt, so the polytope keeps its world
+    orientation up to the sole's heading (yaw) and moves with the ankle: returns
+    ``(p + R a - R_yaw a, R_yaw)`` with ``a`` the ankle in the sole frame [m]. A horizontal sole
+    (normal within 1e-12 of vertical) keeps its own pose.
+    """
+    position, rotation = np.asarray(position, float), np.asarray(rotation, float)
+    if np.all(np.abs(rotation[:2, 2]) <= 1e-12):
+        return position, rotation
+    heading = np.arctan2(rotation[1, 0], rotation[0, 0])
+    if abs(rotation[2, 0]) > 1.0 - 1e-9:  # the sole's x axis vertical: use its y axis
+        heading = np.arctan2(-rotation[0, 1], rotation[1, 1])
+    c, s = np.cos(heading), np.sin(heading)
+    yaw = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return position + rotation @ ankle - yaw @ ankle, yaw
+
+
 def derived_regions(
     schedule: ContactSchedule,
     humanoid: Humanoid | str,
     foot_regions: dict[str, FootCoMRegion] | None = None,
     max_vertices: int | None = DEFAULT_MAX_VERTICES,
     height_band: tuple[float, float] | None = None,
+    placement: str = "upright",
 ) -> list[ComPolytope]:
     """Kinematic CoM region of every phase: the intersection of its stance soles' polytopes.
 
-    Each stance sole's cached polytope is placed at the contact's pose (``ContactSurface.position``,
-    ``.rotation``: the sole frame on the surface, tilted soles included) and the placed polytopes
-    are intersected (cdd, H → V). No sampling happens here.
+    Each stance sole's cached polytope (explored with the sole flat and the pelvis upright) is
+    placed on the contact and the placed polytopes are intersected (cdd, H → V). No sampling
+    happens here. ``placement="upright"`` (default) keeps the pelvis upright on tilted faces:
+    the polytope keeps its world orientation up to the sole's heading and moves with the ankle
+    (:func:`upright_pose`; the ankle takes the tilt). ``"pose"`` rotates it with the sole
+    (``ContactSurface.rotation``), as if the whole robot tilted with the face: on Talos's tilted
+    course that leaves the 0.45 s double supports between 15 deg blocks no feasible CoM
+    transition. Horizontal soles give the same regions either way.
 
     Args:
         schedule: The contact schedule (its phases' ``feet`` name the stance soles).
@@ -86,6 +125,7 @@ def derived_regions(
             mean height of the stance soles (e.g. to stay near the nominal height like the
             paper's box, or out of deep squats); None (default) uses the kinematics alone, which
             already bound the region in every direction.
+        placement: ``"upright"`` or ``"pose"`` (above).
 
     Returns:
         One :class:`ComPolytope` per phase (``ContactSchedule.phases`` order).
@@ -93,7 +133,20 @@ def derived_regions(
     Raises:
         GeometryError: a phase's region is empty (the message names the phase and its soles).
     """
+    if placement not in PLACEMENTS:
+        raise InvalidInputError(
+            f"placement = {placement!r}; expected one of {', '.join(PLACEMENTS)}."
+        )
+    if isinstance(humanoid, str):
+        humanoid = Humanoid.from_name(humanoid)
     regions = foot_regions if foot_regions is not None else load_foot_regions(humanoid)
+    ankles = ankle_offsets(humanoid)
+
+    def pose(foot, contact):
+        if placement == "pose":
+            return np.asarray(contact.position, float), np.asarray(contact.rotation, float)
+        return upright_pose(contact.position, contact.rotation, ankles[foot])
+
     if height_band is not None:
         low, high = (float(v) for v in height_band)
         if not (np.isfinite(low) and np.isfinite(high) and low < high):
@@ -104,18 +157,19 @@ def derived_regions(
     cache: dict[tuple, tuple] = {}
     for k, phase in enumerate(schedule.phases):
         origin = np.asarray(phase.contacts[0].position, float)
+        poses = [pose(foot, c) for foot, c in zip(phase.feet, phase.contacts, strict=True)]
         key = tuple(
             (
                 foot,
-                tuple(np.round(c.position - origin, 12)),
-                tuple(np.round(c.rotation, 12).ravel()),
+                tuple(np.round(position - origin, 12)),
+                tuple(np.round(rotation, 12).ravel()),
             )
-            for foot, c in zip(phase.feet, phase.contacts, strict=True)
+            for foot, (position, rotation) in zip(phase.feet, poses, strict=True)
         )
         if key not in cache:
             placements = [
-                (regions[foot], contact.position - origin, contact.rotation)
-                for foot, contact in zip(phase.feet, phase.contacts, strict=True)
+                (regions[foot], position - origin, rotation)
+                for foot, (position, rotation) in zip(phase.feet, poses, strict=True)
             ]
             extra = None
             if height_band is not None:
