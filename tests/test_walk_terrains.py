@@ -95,21 +95,27 @@ def test_talos_tracks_the_zmp_plan_on_the_tilted_course():
     assert plan.margin.min() < 0
 
 
-def test_derived_region_on_talos_tilted_course_is_diagnosed():
-    """The default (derived) region leaves Talos's 0.45 s tilted double supports no transition.
+def test_infeasible_tilted_course_is_diagnosed():
+    """A schedule whose CoM regions leave no transition: the diagnosis names phase and knot.
 
-    The diagnosis must name the phase and knot (its relaxed problem is badly scaled: PIQP's
-    ``sparse_ldlt`` KKT needed 500 iterations on it) and point to a larger region; ``walk`` uses
-    ``gait-box``.
+    The regions are the derived ones with the former placement (the per-foot polytopes rotated
+    with the 15 deg soles, ``placement="pose"``): they leave Talos's 0.45 s tilted double
+    supports no feasible transition. Its relaxed problem is badly scaled (PIQP's ``sparse_ldlt``
+    KKT needed 500 iterations on it).
     """
+    from wholebody_cwc.planning.planner import _intersect, gait_boxes
+    from wholebody_cwc.regions.derived import derived_regions
+
     talos = Humanoid.from_name("talos")
     _, left, right, schedule = walk_schedule("tilted", talos)
-    planner = CwcPlanner(
-        schedule, talos.mass, talos.name, nominal_com_height=talos.nominal_com_height
-    )
+    kinematic = derived_regions(schedule, talos, placement="pose")
+    boxes = gait_boxes(schedule, talos.nominal_com_height, kinematic)
+    regions = [_intersect(k, b) or b for k, b in zip(kinematic, boxes, strict=True)]
+    planner = CwcPlanner(schedule, talos.mass, talos.name, regions=regions,
+                         nominal_com_height=talos.nominal_com_height)
     with pytest.raises(PlanningError, match="infeasible schedule: knot") as info:
         planner.plan(BoundaryConditions(initial_com=talos.nominal_com_over(left, right)))
     error = info.value
     assert error.phase is not None and error.knot is not None
     assert schedule.phase_of_knot[error.knot] == error.phase
-    assert "gait-box" in str(error) and " m in the least-violating plan" in str(error)
+    assert " m in the least-violating plan" in str(error)

@@ -247,5 +247,7 @@ def test_unreachable_com_raises_planning_error_naming_the_time(cases):
     r[knot:, 2] += 0.5  # the CoM jumps half a metre up: out of the legs' reach
     with pytest.raises(PlanningError, match=r"t = \d+\.\d+ s \(phase \d+\)") as info:
         track_plan(robot, replace(plan, r=r), progress=False)
-    assert info.value.knot == knot
-    assert info.value.phase == plan.phase[knot]
+    # plan.at interpolates (t[k-1], t[k]] from knot k-1: the raised r[knot] shows from the
+    # interval after it, knot + 1 (the one time convention of CentroidalPlan.at)
+    assert info.value.knot == knot + 1
+    assert info.value.phase == plan.phase[knot + 1]

@@ -31,7 +31,9 @@ def intersect_placed(
     """Intersection of per-foot polytopes placed at sole poses: ``(A, b, vertices)``.
 
     Args:
-        placements: Iterable of ``(FootCoMRegion, position, rotation)``.
+        placements: Iterable of ``(FootCoMRegion, position, rotation)`` or
+            ``(FootCoMRegion, position, rotation, erosion)``, erosion [m] moving every facet of
+            that polytope inward (its rows are unit vectors).
         max_vertices: Prune to at most this many vertices (None: keep all).
         min_radius: Intersections whose largest inner ball is smaller than this [m] count as
             empty (a CoM region thinner than 2 mm is useless to the planner).
@@ -40,7 +42,12 @@ def intersect_placed(
     Raises:
         GeometryError: the intersection is empty or thinner than ``2 min_radius``.
     """
-    rows = [region.placed(position, rotation) for region, position, rotation in placements]
+    rows = []
+    for region, position, rotation, *erosion in placements:
+        a, b = region.placed(position, rotation)
+        if erosion and erosion[0]:
+            b = b - erosion[0] * np.linalg.norm(a, axis=1)
+        rows.append((a, b))
     if extra is not None:
         rows.append((np.asarray(extra[0], float), np.asarray(extra[1], float)))
     a = np.vstack([r[0] for r in rows])
@@ -65,6 +72,11 @@ def intersect_placed(
 
 #: How a per-foot polytope is placed on a sole (see :func:`derived_regions`).
 PLACEMENTS = ("upright", "pose")
+#: Erosion of an upright-placed polytope per radian of its sole's tilt [m/rad] (the ankle that
+#: takes the tilt has less range left at the polytope's edges). 0 by default: 0.05-0.1 m/rad
+#: raised Talos's worst tilted double support from 87.5 % to only 90 % reached by whole-body IK,
+#: and 0.1 m/rad leaves its tilted course's 0.45 s double supports no feasible transition.
+TILT_EROSION = 0.0
 
 
 def ankle_offsets(humanoid: Humanoid) -> dict[str, np.ndarray]:
@@ -103,6 +115,7 @@ def derived_regions(
     max_vertices: int | None = DEFAULT_MAX_VERTICES,
     height_band: tuple[float, float] | None = None,
     placement: str = "upright",
+    tilt_erosion: float = TILT_EROSION,
 ) -> list[ComPolytope]:
     """Kinematic CoM region of every phase: the intersection of its stance soles' polytopes.
 
@@ -126,6 +139,9 @@ def derived_regions(
             paper's box, or out of deep squats); None (default) uses the kinematics alone, which
             already bound the region in every direction.
         placement: ``"upright"`` or ``"pose"`` (above).
+        tilt_erosion: With ``"upright"``, every facet of a tilted sole's polytope moves inward
+            by this much per radian of the sole's tilt [m/rad] (the ankle that takes the tilt
+            has less range left; 0.1 m/rad is 2.6 cm on a 15 deg face; default 0).
 
     Returns:
         One :class:`ComPolytope` per phase (``ContactSchedule.phases`` order).
@@ -168,8 +184,12 @@ def derived_regions(
         )
         if key not in cache:
             placements = [
-                (regions[foot], position - origin, rotation)
-                for foot, (position, rotation) in zip(phase.feet, poses, strict=True)
+                (regions[foot], position - origin, rotation,
+                 tilt_erosion * float(np.arccos(np.clip(c.normal[2], -1.0, 1.0)))
+                 if placement == "upright" else 0.0)
+                for foot, (position, rotation), c in zip(
+                    phase.feet, poses, phase.contacts, strict=True
+                )
             ]
             extra = None
             if height_band is not None:
