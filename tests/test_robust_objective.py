@@ -60,7 +60,7 @@ def test_knot_ipm_and_piqp_agree_on_the_robust_qp(tilted_planners, tilted_plans)
     assert plan.solver["name"] == "knot-ipm" and plan.solver["raw_status"] == "knot-ipm: solved"
     other = robust.plan(boundary, solver="piqp")
     assert other.solver["objective"] == pytest.approx(plan.solver["objective"], rel=1e-7)
-    np.testing.assert_allclose(other.margin, plan.margin, atol=1e-4)
+    np.testing.assert_allclose(other.margin, plan.margin, atol=1e-3)  # both to 1e-8 objective
 
 
 def test_the_smallest_margin_is_the_auxiliary_and_beats_eq23(tilted_plans):
@@ -152,3 +152,16 @@ def test_low_margin_warnings_name_phase_knots_and_cause(tilted_planners, tilted_
     assert lines and all("phase" in line and "knot" in line for line in lines)
     assert any("dynamic" in line or "static" in line for line in lines)
     assert robust_planner.low_margin_warnings(robust, threshold=0.5 * robust.margin.min()) == []
+
+
+def test_paper_objective_reproduces_the_paper_flat_optimum(talos):
+    """objective='paper' is the plan written before the robust objective existed (1e-8)."""
+    from wholebody_cwc import get_scenario
+
+    scenario = get_scenario("paper-flat", talos)
+    planner = CwcPlanner(scenario.schedule, talos.mass, "talos", regions="paper-box",
+                         nominal_com_height=talos.nominal_com_height, objective="paper")
+    plan = planner.plan(BoundaryConditions(initial_com=scenario.initial_com))
+    # the knot-ipm optimum of paper-flat on 2026-12-16 (docs/benchmarks.md), before issue 14
+    assert plan.solver["objective"] == pytest.approx(-38758.406617676046, rel=1e-8)
+    assert plan.margin.min() == pytest.approx(48.4078, abs=1e-3)

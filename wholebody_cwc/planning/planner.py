@@ -313,11 +313,12 @@ class CwcPlanner:
         self, boundary: BoundaryConditions, weights: CwcWeights, relax: bool = False
     ) -> CwcProblem:
         """The QP builder for this planner (cached by structure; data updated in place)."""
-        key = (relax, tuple(sorted(name for name, _, _ in boundary.pinned())))
         if not isinstance(weights, CwcWeights):
             raise InvalidInputError(
                 f"weights = {weights!r}; expected a CwcWeights (e.g. CwcWeights(margin=2))."
             )
+        key = (relax, tuple(sorted(name for name, _, _ in boundary.pinned())),
+               weights.com_jerk > 0, weights.momentum_rate_change > 0)
         problem = self._problems.get(key)
         if problem is None:
             start = time.perf_counter()

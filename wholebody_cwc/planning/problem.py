@@ -20,15 +20,17 @@ Constraints:
 * boundary conditions (see :class:`BoundaryConditions`).
 
 Objective, eq. 23: ``Σ_i -c_ε ε[i] + c_s s[i] + c_r̈ |r̈[i]|²`` (``objective="paper"``), or
-the robust objective (``objective="robust"``, :class:`CwcWeights`), which adds 7 auxiliary
-variables a knot, all knot-banded (so the knot-structured backend keeps its linear cost):
+the robust objective (``objective="robust"``, :class:`CwcWeights`), which adds 1 to 7
+auxiliary variables a knot (z; j with ``c_j > 0``; j_k with ``c_k > 0``), all knot-banded (so
+the knot-structured backend keeps its linear cost):
 
 * ``z[i]`` [wrench norm], one copy a knot of the walk's smallest margin ε_min: ``z[i] <= ε[i]``
   (one row a knot) and ``z[i+1] = z[i]`` (one equality an interval) make every copy the same
   ε_min without a dense column; the cost ``-c_min z[i]`` at every knot is ``-c_min N ε_min``;
-* ``j[i]`` [m/s^2] = ``r̈[i] - r̈[i-1]`` and ``j_k[i]`` [N m] = ``k̇_O[i] - k̇_O[i-1]`` (3 + 3
-  equalities an interval; ``j[0] = j_k[0] = 0`` at the optimum), penalized by ``c_j |j|²`` and
-  ``c_k |j_k|²``: the differences of consecutive knots without cost terms between knots;
+* ``j[i]`` [m/s^2] = ``r̈[i] - r̈[i-1]`` (3 equalities an interval; ``j[0] = 0`` at the
+  optimum), penalized by ``c_j |j|²``: the difference of consecutive knots without cost terms
+  between knots; likewise ``j_k[i]`` [N m] = ``k̇_O[i] - k̇_O[i-1]`` with ``c_k |j_k|²``, only
+  when ``c_k > 0`` (0 by default: 3 more link variables for knot-ipm, and no measured need);
 * the CoM's distance to the centre of the stance soles (x, y) and to the nominal height above
   them: diagonal ``c_c``, ``c_h`` on r plus a linear term (constants dropped from the objective).
 """
@@ -299,9 +301,20 @@ class CwcProblem:
         self.nominal_com_height = None if nominal_com_height is None else float(nominal_com_height)
         aux = 6 if self.reduced else (4 if self.ellipsoid else 0)
         offset = PAPER_VARIABLES_PER_KNOT + aux
-        if self.robust:  # z (1), j (3), j_k (3): see the module docstring
-            self._z, self._jerk, self._kd_change = offset, offset + 1, offset + 4
-            offset += 7
+        # z (1), j (3), and j_k (3) only with a momentum_rate_change weight: see the module
+        # docstring (each auxiliary in an equality is a link variable of knot-ipm's Schur
+        # complement, whose cost grows with their cube)
+        self._with_jerk = self.robust and weights.com_jerk > 0
+        self._with_kd_change = self.robust and weights.momentum_rate_change > 0
+        if self.robust:
+            self._z = offset
+            offset += 1
+        if self._with_jerk:
+            self._jerk = offset
+            offset += 3
+        if self._with_kd_change:
+            self._kd_change = offset
+            offset += 3
         self._eps_slack = offset
         self._region_slack = offset + 1
         self.block = offset + (2 if relax else 0)
@@ -377,7 +390,8 @@ class CwcProblem:
         self.row_counts = {"integration": 9 * (self.n_knots - 1),
                            "boundary": row - equality.shape[0]}
         if self.robust:
-            self.row_counts["robust_links"] = 7 * (self.n_knots - 1)
+            self.row_counts["robust_links"] = (
+                1 + 3 * self._with_jerk + 3 * self._with_kd_change) * (self.n_knots - 1)
         self.row_counts.update({name: blk[0].shape[0] for name, blk in blocks.items()})
         if self.soc is not None:
             self.row_counts["second_order_cones"] = self.soc[0].shape[0]
@@ -400,7 +414,9 @@ class CwcProblem:
         n, nxt = self.n_knots, self.block
         offsets = [[nxt + self._z, self._z]]
         values = [[1.0, -1.0]]
-        for first, of in ((self._jerk, RDD), (self._kd_change, KD)):
+        pairs = ([(self._jerk, RDD)] if self._with_jerk else []) + (
+            [(self._kd_change, KD)] if self._with_kd_change else [])
+        for first, of in pairs:
             for axis in range(3):
                 offsets.append([nxt + first + axis, nxt + of + axis, of + axis])
                 values.append([1.0, -1.0, 1.0])
@@ -410,7 +426,7 @@ class CwcProblem:
         indptr = np.concatenate([[0], np.cumsum(np.tile(widths, n - 1))])
         return sp.csr_matrix(
             (data, columns.ravel().astype(np.int32), indptr.astype(np.int32)),
-            (7 * (n - 1), self.n_variables),
+            (len(offsets) * (n - 1), self.n_variables),
         )
 
     def _worst_margin_rows(self):
@@ -680,6 +696,16 @@ class CwcProblem:
                 raise InvalidInputError(
                     f"weights = {weights!r}; expected a CwcWeights (e.g. CwcWeights(margin=2))."
                 )
+            if self.robust and (
+                (weights.momentum_rate_change > 0) != self._with_kd_change
+                or (weights.com_jerk > 0) != self._with_jerk
+            ):
+                raise InvalidInputError(
+                    f"com_jerk = {weights.com_jerk}, momentum_rate_change = "
+                    f"{weights.momentum_rate_change}: turning such a term "
+                    "on or off changes the QP's structure; build a new CwcProblem (CwcPlanner "
+                    "does so by itself)."
+                )
             self.weights = weights
         if weights is None and not (self.robust and boundary is not None):
             return
@@ -728,8 +754,10 @@ class CwcProblem:
         target = self.com_targets()
         quadratic = np.array([weights.com_centering, weights.com_centering, weights.com_height])
         diagonal[r] = 2.0 * quadratic
-        diagonal[self.indices3(self._jerk)] = 2.0 * weights.com_jerk
-        diagonal[self.indices3(self._kd_change)] = 2.0 * weights.momentum_rate_change
+        if self._with_jerk:
+            diagonal[self.indices3(self._jerk)] = 2.0 * weights.com_jerk
+        if self._with_kd_change:
+            diagonal[self.indices3(self._kd_change)] = 2.0 * weights.momentum_rate_change
         columns = np.flatnonzero(diagonal)
         self.P = sp.csc_matrix(
             (diagonal[columns], columns.astype(np.int32),

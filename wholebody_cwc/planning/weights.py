@@ -50,7 +50,9 @@ class CwcWeights:
         com_centering: c_c [1/m^2] (>= 0): CoM (x, y) toward the centre of the stance soles.
         com_height: c_h [1/m^2] (>= 0): CoM height toward the nominal height above the soles.
         com_jerk: c_j [s^4/m^2] (>= 0): change of r̈ from one knot to the next.
-        momentum_rate_change: c_k [1/(N m)^2] (>= 0): change of k̇_O from knot to knot.
+        momentum_rate_change: c_k [1/(N m)^2] (>= 0): change of k̇_O from knot to knot; 0 by
+            default (with c_j on r̈ the starts and switches are calm already, and the term
+            adds 3 link variables to knot-ipm's Schur complement).
     """
 
     margin: float = 1.0
@@ -60,7 +62,7 @@ class CwcWeights:
     com_centering: float = 100.0
     com_height: float = 100.0
     com_jerk: float = 10.0
-    momentum_rate_change: float = 0.01
+    momentum_rate_change: float = 0.0
 
     def __post_init__(self) -> None:
         """Check that every weight is finite, the paper's positive and the robust ones >= 0."""
