@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parent.parent / PACKAGE
 #: The layers in the order data flows, lowest first; the layer order is written only here. A
 #: module may import from its own layer (without circles) and from any layer below it.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("exceptions", "validation"),  # core: used by everyone
+    ("exceptions", "validation", "fileio"),  # core: used by everyone
     ("geometry",),
     ("contact",),  # robot-agnostic: a contact is a frame, a polygon and a friction coefficient
     ("robot",),  # the robot produces contacts (Humanoid.sole_contact)

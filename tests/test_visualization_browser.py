@@ -28,6 +28,7 @@ from wholebody_cwc.viz import (  # noqa: E402
     SceneOverlay,
     decompose_scaled_placement,
     load_visual_model,
+    offline_visualizer,
 )
 
 DURATION = 2.0  # [s]
@@ -95,8 +96,8 @@ def exported(talos, tmp_path_factory):
     out = tmp_path_factory.mktemp("viz")
     t, q, forces = _motion(model, q0)
 
-    robot = MotionViewer(model, visual_model, meshcat.Visualizer())
-    empty = MotionViewer(model, pin.GeometryModel(), meshcat.Visualizer(), root_name="nothing")
+    robot = MotionViewer(model, visual_model, offline_visualizer())
+    empty = MotionViewer(model, pin.GeometryModel(), offline_visualizer(), root_name="nothing")
     try:
         robot.add_overlay(_overlay())
         robot.set_camera(*CAMERA)

@@ -7,7 +7,6 @@ the fastest run: on a shared machine the least disturbed one). Timing never deci
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import statistics
@@ -214,7 +213,6 @@ def format_table(result: dict) -> str:
 
 def save_json(result: dict, path: str | Path) -> Path:
     """Write the benchmark result as JSON."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(result, indent=1))
-    return path
+    from .fileio import atomic_write, dumps_json, provenance
+
+    return atomic_write(Path(path), dumps_json({**result, "provenance": provenance()}))

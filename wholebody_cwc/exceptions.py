@@ -66,3 +66,18 @@ class SolverError(WholeBodyCwcError, RuntimeError):
 
 class PlanFileError(WholeBodyCwcError, ValueError):
     """A plan file is malformed or has an unsupported format version."""
+
+
+class OutputPathError(WholeBodyCwcError, OSError):
+    """An output path cannot be written; raised before any work.
+
+    Empty, a folder where a file is meant (or the reverse), not writable, or locked by another
+    run.
+    """
+
+    def __str__(self) -> str:  # OSError would prefix an errno
+        return str(self.args[0]) if self.args else ""
+
+
+class MotionFileError(InvalidInputError):
+    """A whole-body motion file (``.npz``) is unreadable, corrupt or inconsistent."""

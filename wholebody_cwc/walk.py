@@ -16,6 +16,7 @@ import numpy as np
 
 from .contact.schedule import ContactSchedule, GaitTiming
 from .exceptions import InvalidInputError
+from .fileio import OutputFolder, check_output_folder
 from .planning.planner import CwcPlanner, region_of_kind
 from .planning.problem import BoundaryConditions
 from .robot.humanoid import Humanoid
@@ -26,6 +27,9 @@ TALOS_COM_HEIGHT = 0.877
 PLANNERS = ("cwc", "zmp")
 #: Default number of footsteps on flat ground (the tilted course and the stairs use all theirs).
 DEFAULT_FLAT_STEPS = 6
+#: Files a walk writes into its output folder (an earlier walk's files not written again are
+#: removed when a walk commits, e.g. ``walk.html`` after ``--no-html``).
+WALK_FILES = ("plan.json", "motion.npz", "motion.csv", "walk.html", "figures/*.png")
 
 
 @dataclass
@@ -279,6 +283,7 @@ def run_walk(
     out: str | Path | None = "out/walk",
     html: bool = True,
     progress: bool = True,
+    command: list[str] | None = None,
 ) -> WalkResult:
     """Plan and track a walk, and write its files.
 
@@ -299,16 +304,40 @@ def run_walk(
         out: Output folder, or None to write nothing.
         html: Write the Meshcat animation (loads meshes, the slowest stage).
         progress: Progress bar over the tracking.
+        command: Command recorded in the manifest and the files' provenance (default
+            ``sys.argv``).
+
+    The output folder is written as a unit (:class:`~wholebody_cwc.fileio.OutputFolder`):
+    the files appear, with ``manifest.json`` last, only when the whole walk succeeded; a failed
+    or interrupted walk leaves the folder as it was. A second walk into a folder that a running
+    walk is writing refuses at once.
 
     Returns:
         A :class:`WalkResult`.
+
+    Raises:
+        OutputPathError: ``out`` cannot be written (checked before any work).
+        InvalidInputError: an unknown robot, terrain, planner, region or a bad ``steps``.
     """
     from .planning.evaluation import evaluate_plan
     from .planning.zmp_baseline import plan_zmp
     from .wholebody.tracker import track_plan
 
     if planner not in PLANNERS:
-        raise InvalidInputError(f"unknown planner {planner!r}; choose one of {PLANNERS}.")
+        raise InvalidInputError(
+            f"planner = {planner!r}; choose one of {', '.join(PLANNERS)}."
+        )
+    if not isinstance(terrain, str) or terrain not in TERRAINS:
+        raise InvalidInputError(f"terrain = {terrain!r}; choose one of {', '.join(TERRAINS)}.")
+    if steps is not None and (
+        isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1
+    ):
+        raise InvalidInputError(
+            f"steps = {steps!r}; expected a whole number of footsteps >= 1 (or None: the "
+            "terrain's default)."
+        )
+    if out is not None:
+        out = check_output_folder(out)
     times: dict[str, float] = {}
     clock = time.perf_counter()
 
@@ -352,23 +381,27 @@ def run_walk(
 
     result = WalkResult(humanoid, ground, schedule, plan, evaluation, motion, report)
     if out is not None:
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
-        result.paths["plan"] = plan.save(out / "plan.json")
-        result.paths["motion"] = motion.save_npz(out / "motion.npz")
-        motion.save_csv(out / "motion.csv")
-        result.paths.update(_figures(plan, out / "figures"))
-        lap("files")
+        with OutputFolder(out, owned=WALK_FILES, command=command) as folder:
+            plan.save(folder.path("plan.json"))
+            motion.save_npz(folder.path("motion.npz"))
+            motion.save_csv(folder.path("motion.csv"))
+            figures = _figures(plan, folder)
+            lap("files")
+            if html:
+                _export_html(humanoid, plan, ground, evaluation, motion, folder.path("walk.html"))
+                lap("export")
+        result.paths["plan"] = folder.final("plan.json")
+        result.paths["motion"] = folder.final("motion.npz")
+        result.paths.update({key: folder.final(name) for key, name in figures.items()})
         if html:
-            result.paths["html"] = _export_html(
-                humanoid, plan, ground, evaluation, motion, out / "walk.html"
-            )
-            lap("export")
+            result.paths["html"] = folder.final("walk.html")
+        result.paths["manifest"] = folder.manifest_path
     result.stage_times = times
     return result
 
 
-def _figures(plan, folder: Path) -> dict:
+def _figures(plan, folder: OutputFolder) -> dict:
+    """Write the walk's figures into ``folder``; returns ``{kind: name in the folder}``."""
     from .viz.plots import plot_com, plot_margins, plot_momentum
 
     footsteps = []
@@ -378,28 +411,43 @@ def _figures(plan, folder: Path) -> dict:
             if contact["name"] not in seen:
                 seen.add(contact["name"])
                 footsteps.append(np.array(contact["points"]))
-    paths = {
-        "com_figure": plot_com({plan.planner: plan}, folder / "com.png", footsteps),
-        "margin_figure": plot_margins({plan.planner: plan}, folder / "margin.png"),
-    }
+    names = {"com_figure": "figures/com.png", "margin_figure": "figures/margin.png"}
+    plot_com({plan.planner: plan}, folder.path(names["com_figure"]), footsteps)
+    plot_margins({plan.planner: plan}, folder.path(names["margin_figure"]))
     if plan.planner == "cwc":
-        paths["momentum_figure"] = plot_momentum(plan, folder / "momentum.png")
-    return paths
+        names["momentum_figure"] = "figures/momentum.png"
+        plot_momentum(plan, folder.path(names["momentum_figure"]))
+    return names
 
 
-def _scene(humanoid, plan, terrain, evaluation, motion):
-    """A :class:`MotionViewer` on a new Meshcat server with the walk's scene and animation."""
-    import meshcat
+def _scene(humanoid, plan, terrain, evaluation, motion, host: str | None = None):
+    """A :class:`MotionViewer` with the walk's scene and animation.
 
+    ``host=None``: recorded in-process for the offline page (no server, no socket); otherwise a
+    live Meshcat server listening on ``host`` only.
+    """
+    from .viz.recorder import offline_visualizer, start_local_server
     from .viz.viewer import MotionViewer
 
     visual = humanoid.load_geometry("visual")
-    viewer = MotionViewer(humanoid.model, visual, meshcat.Visualizer())
+    window = offline_visualizer() if host is None else start_local_server(host)
+    try:
+        viewer = MotionViewer(humanoid.model, visual, window)
+    except BaseException:
+        proc = getattr(window.window, "server_proc", None)
+        if proc is not None:
+            proc.kill()
+            proc.wait()
+        raise
     overlay, forces = _overlay(plan, terrain, evaluation, motion)
     viewer.add_overlay(overlay)
     middle = plan.r.mean(axis=0)
     viewer.set_camera(position=middle + [0.5, -2.4, 0.5], target=middle + [0, 0, -0.3])
-    viewer.animate(motion.t, motion.q, overlay_forces=forces, fps=30)
+    try:
+        viewer.animate(motion.t, motion.q, overlay_forces=forces, fps=30)
+    except BaseException:
+        viewer.close()
+        raise
     return viewer
 
 
@@ -411,15 +459,19 @@ def _export_html(humanoid, plan, terrain, evaluation, motion, path: Path) -> Pat
         viewer.close()
 
 
-def show_live(result: WalkResult, wait: bool = True):
+def show_live(result: WalkResult, wait: bool = True, host: str = "127.0.0.1"):
     """Show a walk in a live Meshcat viewer (prints its URL; the animation loops on request).
 
     Args:
         result: A :class:`WalkResult`.
         wait: Block until Enter (or Ctrl-C), then stop the server; False returns the running
             :class:`~wholebody_cwc.viz.viewer.MotionViewer` (call ``close()`` when done).
+        host: Address the server listens on (default 127.0.0.1: this machine only; ``0.0.0.0``
+            serves every interface).
     """
-    viewer = _scene(result.robot, result.plan, result.terrain, result.evaluation, result.motion)
+    viewer = _scene(
+        result.robot, result.plan, result.terrain, result.evaluation, result.motion, host=host
+    )
     print(f"live viewer: {viewer.viewer.url()} (press Enter to stop)")
     if not wait:
         return viewer

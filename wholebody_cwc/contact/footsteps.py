@@ -538,12 +538,9 @@ def save_footsteps(
         "initial": {"left": entry(initial_left, None), "right": entry(initial_right, None)},
         "steps": [entry(step.surface, step.foot) for step in footsteps],
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if suffix == ".json":
-        path.write_text(json.dumps(data, indent=1))
-    else:
-        path.write_text(_to_toml(data))
-    return path
+    from ..fileio import atomic_write, dumps_json
+
+    return atomic_write(path, dumps_json(data) if suffix == ".json" else _to_toml(data))
 
 
 def _to_toml(data: dict) -> str:

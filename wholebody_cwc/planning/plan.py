@@ -6,7 +6,7 @@ A plan holds the knot trajectories and everything needed to re-check them; the f
 
 from __future__ import annotations
 
-import json
+import numbers
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,6 +17,153 @@ from ..exceptions import InvalidInputError, PlanFileError
 PLAN_FORMAT = "wholebody_cwc.plan"
 PLAN_VERSION = 1
 _TRAJECTORY_KEYS = ("r", "rd", "rdd", "k_O", "k_O_dot")
+
+
+def _number_array(source: str, field: str, value, shape: tuple) -> np.ndarray:
+    """``value`` as a finite float array of ``shape`` (-1: any length), else PlanFileError."""
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise PlanFileError(
+            f"{source}: {field} is not an array of numbers ({error}); expected shape "
+            f"{shape}. The file is corrupt: write it again with CentroidalPlan.save."
+        ) from error
+    if array.ndim != len(shape) or any(
+        s not in (-1, a) for s, a in zip(shape, array.shape, strict=True)
+    ):
+        raise PlanFileError(
+            f"{source}: {field} has shape {array.shape}; expected {shape}. The file is corrupt "
+            "or from another program: write it again with CentroidalPlan.save."
+        )
+    if not np.all(np.isfinite(array)):
+        first = np.argwhere(~np.isfinite(array))[0].tolist()
+        raise PlanFileError(
+            f"{source}: {field} contains NaN or infinite values (first at index {first}); a "
+            "plan holds finite numbers only. Re-plan, or fix the file."
+        )
+    return array
+
+
+def check_plan_dict(data, source: str = "plan") -> None:
+    """Check a plan-file dictionary against the format (the writer obeys the same checker).
+
+    Checks the format and version, the keys, every array's shape and finiteness, the mass
+    (finite, > 0), strictly increasing knot times, phase indices within the phase list (and
+    every phase used, in order), phase times in order, and per-phase lists (CoM regions) of the
+    phase list's length.
+
+    Raises:
+        PlanFileError: naming the field, the bad value and the fix.
+    """
+    if not isinstance(data, dict) or data.get("format") != PLAN_FORMAT:
+        raise PlanFileError(
+            f"{source}: format = {data.get('format') if isinstance(data, dict) else data!r}; "
+            f"expected {PLAN_FORMAT!r} (a file written by CentroidalPlan.save)."
+        )
+    if data.get("version") != PLAN_VERSION:
+        raise PlanFileError(
+            f"{source}: version = {data.get('version')!r}; this wholebody_cwc reads version "
+            f"{PLAN_VERSION}. Re-plan with this version or upgrade."
+        )
+    required = ("planner", "robot", "mass", "gravity", "knots", "phases", "com_region",
+                "weights", "disturbance", "boundary", "trajectory", "solver")
+    missing = [key for key in required if key not in data]
+    if missing:
+        raise PlanFileError(f"{source}: missing key(s) {missing} in the plan file.")
+    for key in ("planner", "robot"):
+        if not isinstance(data[key], str) or not data[key]:
+            raise PlanFileError(f"{source}: {key} = {data[key]!r}; expected a non-empty name.")
+    mass = data["mass"]
+    if isinstance(mass, bool) or not isinstance(mass, numbers.Real) or not (
+        np.isfinite(mass) and mass > 0
+    ):
+        raise PlanFileError(f"{source}: mass = {mass!r}; expected a finite mass > 0 [kg].")
+    _number_array(source, "gravity", data["gravity"], (3,))
+    for key, kind in (("knots", dict), ("trajectory", dict), ("disturbance", dict),
+                      ("phases", list), ("solver", dict), ("weights", dict)):
+        if not isinstance(data[key], kind):
+            raise PlanFileError(
+                f"{source}: {key} is a {type(data[key]).__name__}; expected a {kind.__name__}."
+            )
+    knots = data["knots"]
+    if "t" not in knots or "phase" not in knots:
+        raise PlanFileError(f"{source}: knots needs 't' and 'phase'.")
+    t = _number_array(source, "knots.t", knots["t"], (-1,))
+    n = len(t)
+    if n < 2:
+        raise PlanFileError(f"{source}: knots.t has {n} knot(s); a plan has at least 2.")
+    if np.any(np.diff(t) <= 0):
+        k = int(np.flatnonzero(np.diff(t) <= 0)[0])
+        raise PlanFileError(
+            f"{source}: knots.t is not strictly increasing (t[{k}] = {t[k]} s, t[{k + 1}] = "
+            f"{t[k + 1]} s); knot times must increase."
+        )
+    phase = _number_array(source, "knots.phase", knots["phase"], (n,))
+    phases = data["phases"]
+    if np.any(phase != np.round(phase)):
+        raise PlanFileError(f"{source}: knots.phase must hold whole phase indices.")
+    if phase.min() < 0 or phase.max() >= len(phases):
+        k = int(np.flatnonzero((phase < 0) | (phase >= len(phases)))[0])
+        raise PlanFileError(
+            f"{source}: knots.phase[{k}] = {int(phase[k])} is out of range: the plan has "
+            f"{len(phases)} phases (indices 0..{len(phases) - 1})."
+        )
+    if np.any(np.diff(phase) < 0) or phase[0] != 0 or phase[-1] != len(phases) - 1:
+        raise PlanFileError(
+            f"{source}: the phase list has {len(phases)} entries but the knots use phases "
+            f"{int(phase.min())}..{int(phase.max())} (in order from 0 to the last one); the "
+            "phase list and knots.phase disagree."
+        )
+    previous_end = -np.inf
+    for index, record in enumerate(phases):
+        if not isinstance(record, dict) or not isinstance(record.get("contacts"), list):
+            raise PlanFileError(f"{source}: phases[{index}] needs a 'contacts' list.")
+        if "start" in record or "end" in record:
+            start, end = record.get("start"), record.get("end")
+            if not all(isinstance(v, numbers.Real) and np.isfinite(v) for v in (start, end)):
+                raise PlanFileError(
+                    f"{source}: phases[{index}] start/end = {start!r}/{end!r}; expected "
+                    "finite times [s]."
+                )
+            if end < start or start < previous_end - 1e-9:
+                raise PlanFileError(
+                    f"{source}: phases[{index}] runs from {start} to {end} s (the previous "
+                    f"phase ends at {previous_end} s); phase times must be in order."
+                )
+            previous_end = end
+        for c, contact in enumerate(record["contacts"]):
+            where = f"phases[{index}].contacts[{c}]"
+            if not isinstance(contact, dict):
+                raise PlanFileError(f"{source}: {where} is not a contact record.")
+            if "points" in contact:
+                _number_array(source, f"{where}.points", contact["points"], (-1, 3))
+            if "normal" in contact:
+                _number_array(source, f"{where}.normal", contact["normal"], (3,))
+            mu = contact.get("mu", 1.0)
+            if isinstance(mu, bool) or not isinstance(mu, numbers.Real) or not (
+                np.isfinite(mu) and mu > 0
+            ):
+                raise PlanFileError(f"{source}: {where}.mu = {mu!r}; expected a finite mu > 0.")
+    region = data["com_region"]
+    if isinstance(region, dict) and isinstance(region.get("per_phase"), list):
+        if len(region["per_phase"]) != len(phases):
+            raise PlanFileError(
+                f"{source}: com_region.per_phase has {len(region['per_phase'])} entries for "
+                f"{len(phases)} phases; expected one per phase."
+            )
+    trajectory = data["trajectory"]
+    for key in (*_TRAJECTORY_KEYS, "margin", "s"):
+        if key not in trajectory:
+            raise PlanFileError(f"{source}: missing key trajectory.{key} in the plan file.")
+    for key in _TRAJECTORY_KEYS:
+        _number_array(source, f"trajectory.{key}", trajectory[key], (n, 3))
+    for key in ("margin", "s"):
+        _number_array(source, f"trajectory.{key}", trajectory[key], (n,))
+    disturbance = data["disturbance"]
+    if "point" not in disturbance or "Q_w" not in disturbance:
+        raise PlanFileError(f"{source}: disturbance needs 'point' and 'Q_w'.")
+    _number_array(source, "disturbance.point", disturbance["point"], (n, 3))
+    _number_array(source, "disturbance.Q_w", disturbance["Q_w"], (6, 6))
 
 
 def phase_records(schedule, n_edges: int = 4, pyramid: str = "inner") -> list[dict]:
@@ -208,29 +355,36 @@ class CentroidalPlan:
         }
 
     def save(self, path: str | Path) -> Path:
-        """Write the plan file (JSON, SI units). Returns the path."""
+        """Write the plan file (strict JSON, SI units) atomically. Returns the path.
+
+        The content is checked first by :func:`check_plan_dict` (the checker :meth:`load`
+        uses); non-finite settings (e.g. a NaN ``margin_lower_bound``) are written as ``null``.
+        The file records its ``provenance`` (command, package version, git commit, dependency
+        versions, time). The file is replaced only once it is complete: a full disk or a Ctrl-C
+        leaves the earlier file intact.
+
+        Raises:
+            PlanFileError: the plan is not valid (NaN trajectories, ...): nothing is written.
+            OSError: the file cannot be written.
+        """
+        from ..fileio import atomic_write, dumps_json, provenance
+
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(self.to_dict(), indent=1))
-        return path
+        data = self.to_dict()
+        check_plan_dict(data, f"{path} (plan to write)")
+        data["provenance"] = provenance()
+        return atomic_write(path, dumps_json(data))
 
     @classmethod
     def from_dict(cls, data: dict, source: str = "plan") -> CentroidalPlan:
         """Build from a plan-file dictionary, validating format, version and shapes.
 
         Raises:
-            PlanFileError: wrong format or version, missing keys, inconsistent shapes.
+            PlanFileError: wrong format or version, missing keys, inconsistent shapes,
+                non-finite values, out-of-range phase indices, reversed times
+                (:func:`check_plan_dict`).
         """
-        if not isinstance(data, dict) or data.get("format") != PLAN_FORMAT:
-            raise PlanFileError(
-                f"{source}: format = {data.get('format') if isinstance(data, dict) else data!r}; "
-                f"expected {PLAN_FORMAT!r} (a file written by CentroidalPlan.save)."
-            )
-        if data.get("version") != PLAN_VERSION:
-            raise PlanFileError(
-                f"{source}: version = {data.get('version')!r}; this wholebody_cwc reads version "
-                f"{PLAN_VERSION}. Re-plan with this version or upgrade."
-            )
+        check_plan_dict(data, source)
         try:
             trajectory = data["trajectory"]
             t = np.array(data["knots"]["t"], float)
@@ -294,9 +448,14 @@ class CentroidalPlan:
         Raises:
             PlanFileError: not JSON, wrong format or version, or malformed content.
         """
+        from ..fileio import loads_json
+
         path = Path(path)
         try:
-            data = json.loads(Path(path).read_text())
-        except (OSError, json.JSONDecodeError, UnicodeDecodeError) as error:
-            raise PlanFileError(f"{path}: cannot read a JSON plan file ({error}).") from error
+            data = loads_json(Path(path).read_text())
+        except (OSError, ValueError, UnicodeDecodeError) as error:
+            raise PlanFileError(
+                f"{path}: cannot read a JSON plan file ({error}); give a file written by "
+                "CentroidalPlan.save (strict JSON)."
+            ) from error
         return cls.from_dict(data, str(path))

@@ -89,8 +89,9 @@ def regenerate_regions(
     humanoid = robot if isinstance(robot, Humanoid) else Humanoid.from_name(robot)
     regions = generate_foot_regions(humanoid, seed, n_samples, margin, progress)
     path = Path(path) if path is not None else cache_path(humanoid.name)
-    path.write_text(json.dumps(regions_to_json(humanoid, regions), indent=1) + "\n")
-    return path
+    from ..fileio import atomic_write, dumps_json
+
+    return atomic_write(path, dumps_json(regions_to_json(humanoid, regions)) + "\n")
 
 
 def load_foot_regions(

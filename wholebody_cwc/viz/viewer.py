@@ -19,7 +19,7 @@ Units: lengths [m], times [s], forces [N]; ``force_scale`` is in [m/N].
 Example:
     >>> import meshcat  # doctest: +SKIP
     >>> visual_model = load_visual_model(model, urdf_path, package_dirs=[share])  # doctest: +SKIP
-    >>> viewer = MotionViewer(model, visual_model, meshcat.Visualizer())  # doctest: +SKIP
+    >>> viewer = MotionViewer(model, visual_model, offline_visualizer())  # doctest: +SKIP
     >>> box = SceneBox(center, np.eye(3), size)  # doctest: +SKIP
     >>> viewer.add_overlay(SceneOverlay(boxes=[box]))  # doctest: +SKIP
     >>> viewer.animate(t, q, fps=30)  # doctest: +SKIP
@@ -131,7 +131,8 @@ class MotionViewer:
         model: Kinematic model of the robot.
         visual_model: Visual geometries (see :func:`load_visual_model`).
         viewer: Meshcat visualizer to draw into. ``None`` starts a private meshcat server
-            (stopped by :meth:`close`).
+            listening on 127.0.0.1 only (stopped by :meth:`close`); for an offline export
+            without any server pass :func:`~wholebody_cwc.viz.recorder.offline_visualizer`.
         root_name: Scene-tree name of the robot; overlays go under ``<root_name>_overlay``.
 
     Attributes:
@@ -152,7 +153,7 @@ class MotionViewer:
         root_name: str = "robot",
     ) -> None:
         """Load the robot meshes into the viewer and show the neutral configuration."""
-        meshcat = _import_meshcat()
+        _import_meshcat()
         from pinocchio.visualize import MeshcatVisualizer
 
         if not root_name or "/" in root_name:
@@ -162,7 +163,11 @@ class MotionViewer:
         self.model = model
         self.visual_model = visual_model
         self.root_name = root_name
-        self.viewer = meshcat.Visualizer() if viewer is None else viewer
+        if viewer is None:
+            from .recorder import start_local_server
+
+            viewer = start_local_server()
+        self.viewer = viewer
         self.force_scale = 1e-3
         self._closed = False
         self._data = model.createData()
@@ -571,10 +576,10 @@ class MotionViewer:
         return html.replace(VIEWER_LINE, VIEWER_LINE + script, 1)
 
     def save_html(self, path: str | Path) -> Path:
-        """Write :meth:`static_html` to ``path`` (UTF-8) and return the path."""
-        path = Path(path)
-        path.write_text(self.static_html(), encoding="utf-8")
-        return path
+        """Write :meth:`static_html` to ``path`` (UTF-8, atomically) and return the path."""
+        from ..fileio import atomic_write
+
+        return atomic_write(Path(path), self.static_html())
 
     def close(self) -> None:
         """Stop the viewer's meshcat server process; never raises, safe to call twice.

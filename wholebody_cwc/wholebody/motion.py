@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import InvalidInputError
+from ..exceptions import InvalidInputError, MotionFileError
 from .consistency import ConsistencyReport
 from .foot_schedule import FEET, foot_schedule
 
@@ -125,12 +125,17 @@ class WholeBodyMotion:
     def save_npz(self, path: str | Path) -> Path:
         """Write ``t, q, v, joint_names, robot`` to a NumPy ``.npz`` file (float64, exact).
 
+        The file also holds ``provenance``: a JSON string (command, package version, git commit,
+        dependency versions, time; see :func:`wholebody_cwc.fileio.provenance`). It is written
+        atomically (a temporary file renamed over ``path``).
+
         Returns:
             The path written.
         """
+        from ..fileio import atomic_path, dumps_json, provenance
+
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with open(path, "wb") as handle:
+        with atomic_path(path) as temporary, open(temporary, "wb") as handle:
             np.savez(
                 handle,
                 t=self.t,
@@ -138,6 +143,7 @@ class WholeBodyMotion:
                 v=self.v,
                 joint_names=np.array(self.joint_names, dtype=str),
                 robot=np.array(self.robot, dtype=str),
+                provenance=np.array(dumps_json(provenance(), indent=None), dtype=str),
             )
         return path
 
@@ -145,30 +151,56 @@ class WholeBodyMotion:
     def load_npz(cls, path: str | Path) -> WholeBodyMotion:
         """Read a file written by :meth:`save_npz`.
 
+        The content is checked as the constructor checks it (shapes, finite values, increasing
+        times, unit quaternions).
+
         Raises:
-            InvalidInputError: unreadable file, missing keys, or inconsistent content.
+            MotionFileError: unreadable or corrupt file (not a zip), missing keys, or
+                inconsistent content (the message names the field).
         """
+        import zipfile
+
         path = Path(path)
         try:
             with np.load(path, allow_pickle=False) as data:
+                if not hasattr(data, "files"):
+                    raise MotionFileError(
+                        f"{path}: a single array, not a .npz motion file; write motions with "
+                        "WholeBodyMotion.save_npz."
+                    )
                 missing = [key for key in NPZ_KEYS if key not in data.files]
                 if missing:
-                    raise InvalidInputError(
+                    raise MotionFileError(
                         f"{path}: missing keys {missing}; a whole-body motion file has "
                         f"{list(NPZ_KEYS)}."
                     )
                 content = {key: data[key] for key in NPZ_KEYS}
-        except (OSError, ValueError) as error:
-            if isinstance(error, InvalidInputError):
-                raise
-            raise InvalidInputError(f"{path}: cannot read a .npz motion file ({error}).") from error
-        return cls(
-            t=content["t"],
-            q=content["q"],
-            v=content["v"],
-            joint_names=[str(name) for name in content["joint_names"].tolist()],
-            robot=str(content["robot"].item()),
-        )
+                if "provenance" in data.files:
+                    content["provenance"] = str(data["provenance"].item())
+        except MotionFileError:
+            raise
+        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as error:
+            raise MotionFileError(
+                f"{path}: cannot read a .npz motion file ({type(error).__name__}: {error}); "
+                "the file is corrupt or not a motion file: write it again with "
+                "WholeBodyMotion.save_npz."
+            ) from error
+        try:
+            info = {}
+            if "provenance" in content:
+                import json
+
+                info["provenance"] = json.loads(content["provenance"])
+            return cls(
+                t=content["t"],
+                q=content["q"],
+                v=content["v"],
+                joint_names=[str(name) for name in content["joint_names"].tolist()],
+                robot=str(content["robot"].item()),
+                info=info,
+            )
+        except (InvalidInputError, ValueError, TypeError) as error:
+            raise MotionFileError(f"{path}: {error}") from error
 
     def csv_header(self) -> list[str]:
         """Column names of :meth:`save_csv`."""
@@ -185,9 +217,10 @@ class WholeBodyMotion:
         Returns:
             The path written.
         """
+        from ..fileio import atomic_path
+
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with open(path, "w", newline="") as handle:
+        with atomic_path(path) as temporary, open(temporary, "w", newline="") as handle:
             writer = csv.writer(handle)
             writer.writerow(self.csv_header())
             for time, q in zip(self.t, self.q, strict=True):
