@@ -1,15 +1,64 @@
-"""Command line: ``wholebody-cwc {walk,plan,compare,regions,info,bench}`` (default: ``walk``)."""
+"""Command line: ``wholebody-cwc {walk,plan,compare,regions,info,bench}`` (default: ``walk``).
+
+Exit codes: 0 success; 1 a file-system error (one line on stderr: what, where, what to do; the
+output paths are checked before any work); 2 a user error (bad option value, infeasible plan,
+...: one line naming the value and the fix); 130 interrupted (Ctrl-C or SIGTERM: "interrupted",
+no partial output folder left, no child process). ``--debug`` (anywhere on the command line)
+shows the traceback too.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
+import signal
 import sys
 import time
+import traceback
 import warnings
 from pathlib import Path
 
-from .exceptions import WholeBodyCwcError
+from .exceptions import SolverError, WholeBodyCwcError
+from .fileio import check_output_file, check_output_folder, describe_os_error
 from .planning.planner import REGION_KINDS, REGION_NAMES
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be at least 1")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{value} is negative; a seed is a whole number >= 0")
+    return value
+
+
+def _friction(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and 0 < value <= 2):
+        raise argparse.ArgumentTypeError(
+            f"{value} is outside 0 < mu <= 2 (rubber on concrete is about 1)"
+        )
+    return value
+
+
+def _path(text: str) -> Path:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("the path is empty")
+    return Path(text)
 
 
 def _info(args) -> int:
@@ -44,6 +93,7 @@ def _plan(args) -> int:
     from .planning.problem import BoundaryConditions
     from .planning.scenarios import get_scenario
 
+    check_output_file(args.out, "plan file", "--out")
     scenario = get_scenario(args.scenario)
     robot = scenario.robot
     print(f"scenario {scenario.name}: {scenario.description}")
@@ -77,6 +127,12 @@ def _plan(args) -> int:
 def _walk(args) -> int:
     from .walk import run_walk
 
+    if args.live and args.host not in ("127.0.0.1", "localhost", "::1"):
+        print(
+            f"warning: the live viewer will listen on {args.host}: anyone who can reach this "
+            "machine can open it",
+            file=sys.stderr,
+        )
     result = run_walk(
         robot=args.robot,
         terrain=args.terrain,
@@ -87,12 +143,13 @@ def _walk(args) -> int:
         out=args.out,
         html=not args.no_html,
         progress=True,
+        command=["wholebody-cwc", *args.argv],
     )
     print(result.summary())
     if args.live:
         from .walk import show_live
 
-        show_live(result)
+        show_live(result, host=args.host)
     return 0
 
 
@@ -109,6 +166,7 @@ def _regions(args) -> int:
 def _compare(args) -> int:
     from .experiments import format_summary, run_comparison
 
+    check_output_folder(args.out)
     summary = run_comparison(args.scenario, args.out, progress=True)
     print(format_summary(summary))
     print(f"wrote {args.out}")
@@ -117,7 +175,19 @@ def _compare(args) -> int:
 
 def _bench(args) -> int:
     from .benchmark import SCALING_KNOTS, format_table, run_benchmarks, save_json
+    from .solvers.registry import BACKENDS
 
+    if args.json is not None:
+        check_output_file(args.json, "benchmark JSON file", "--json")
+    if args.solvers is not None:
+        names = [name.strip() for name in args.solvers.split(",")]
+        known = list(BACKENDS)
+        unknown = [name for name in names if name not in known]
+        if not names or unknown:
+            raise SolverError(
+                f"--solvers {args.solvers!r}: unknown backend(s) {unknown}; choose from "
+                f"{', '.join(known)} (comma-separated)."
+            )
     # ProxSuite's row takes ~100 s: not in a quick run unless asked for
     default = "knot-ipm,piqp,clarabel" if args.quick else "knot-ipm,piqp,clarabel,proxsuite"
     solvers = tuple((args.solvers or default).split(","))
@@ -155,7 +225,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     walk.add_argument(
         "--steps",
-        type=int,
+        type=_positive_int,
         default=None,
         help="number of footsteps (default: 6 on flat ground, all on the others)",
     )
@@ -170,13 +240,22 @@ def build_parser() -> argparse.ArgumentParser:
     )
     walk.add_argument("--solver", default=None, help=SOLVER_HELP)
     walk.add_argument(
-        "--out", type=Path, default=Path("out/walk"), help="output folder (default: out/walk)"
+        "--out",
+        type=_path,
+        default=Path("out/walk"),
+        help="output folder (default: out/walk); written as a unit: the files appear with "
+        "manifest.json only when the walk succeeded, an earlier walk's files are replaced",
     )
     walk.add_argument("--no-html", action="store_true", help="skip the Meshcat animation")
     walk.add_argument(
         "--live",
         action="store_true",
         help="then show the walk in a live Meshcat viewer until Enter is pressed",
+    )
+    walk.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address the --live viewer listens on (default 127.0.0.1: this machine only)",
     )
     walk.set_defaults(func=_walk)
 
@@ -199,7 +278,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     plan.add_argument(
         "--out",
-        type=Path,
+        type=_path,
         default=Path("out/plan.json"),
         help="plan file to write (default: out/plan.json)",
     )
@@ -215,26 +294,33 @@ def build_parser() -> argparse.ArgumentParser:
         help="scenario (default: paper-flat)",
     )
     compare.add_argument(
-        "--out", type=Path, default=Path("out/compare"), help="output folder (default: out/compare)"
+        "--out", type=_path, default=Path("out/compare"),
+        help="output folder (default: out/compare), written as a unit with a manifest.json",
     )
     compare.set_defaults(func=_compare)
 
     regions = sub.add_parser("regions", help="regenerate a robot's kinematic CoM-region cache")
     regions.add_argument("--robot", default="talos", help="robot name (default: talos)")
-    regions.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    regions.add_argument("--seed", type=_seed, default=0, help="random seed >= 0 (default 0)")
     regions.add_argument(
-        "--samples", type=int, default=300, help="IK check points per foot (default 300)"
+        "--samples", type=_positive_int, default=300, help="IK check points per foot (default 300)"
     )
     regions.set_defaults(func=_regions)
 
     info = sub.add_parser("info", help="robot summary and its double-support wrench cone")
     info.add_argument("--robot", default="talos", help="robot name (default: talos)")
-    info.add_argument("--mu", type=float, default=1.0, help="friction coefficient (default 1)")
+    info.add_argument(
+        "--mu", type=_friction, default=1.0, help="friction coefficient, 0 < mu <= 2 (default 1)"
+    )
     info.set_defaults(func=_info)
 
     bench = sub.add_parser("bench", help="benchmark the planner's backends (table + JSON)")
-    bench.add_argument("--json", type=Path, default=None, help="write the rows to this JSON file")
-    bench.add_argument("--repeat", type=int, default=5, help="runs per row (median; default 5)")
+    bench.add_argument(
+        "--json", type=_path, default=None, help="write the rows to this JSON file"
+    )
+    bench.add_argument(
+        "--repeat", type=_positive_int, default=5, help="runs per row (median; default 5)"
+    )
     bench.add_argument(
         "--solvers",
         default=None,
@@ -252,19 +338,50 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, handled as an interrupt (the same clean-up)."""
+
+
+def _on_sigterm(number, frame):
+    raise _Terminated
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``wholebody-cwc``."""
+    """Entry point of ``wholebody-cwc`` (exit codes in the module docstring)."""
     warnings.filterwarnings("ignore", category=DeprecationWarning)
     argv = sys.argv[1:] if argv is None else list(argv)
+    debug = "--debug" in argv
+    argv = [arg for arg in argv if arg != "--debug"]
     parser = build_parser()
     if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
         argv = ["walk", *argv]
     args = parser.parse_args(argv)
+    args.argv = argv
+    previous = None
+    try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread
+        pass
     try:
         return args.func(args)
+    except KeyboardInterrupt:
+        if debug:
+            traceback.print_exc()
+        print("interrupted", file=sys.stderr)
+        return 130
+    except OSError as error:  # OutputPathError included
+        if debug:
+            traceback.print_exc()
+        print(f"error: {describe_os_error(error)}", file=sys.stderr)
+        return 1
     except WholeBodyCwcError as error:
+        if debug:
+            traceback.print_exc()
         print(f"error: {error}", file=sys.stderr)
         return 2
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

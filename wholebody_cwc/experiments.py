@@ -28,6 +28,7 @@ import numpy as np
 
 from .benchmark import machine_info
 from .exceptions import InvalidInputError
+from .fileio import atomic_write, dumps_json
 from .planning.evaluation import evaluate_plan
 from .planning.planner import CwcPlanner
 from .planning.problem import BoundaryConditions
@@ -37,6 +38,8 @@ from .planning.zmp_baseline import plan_zmp
 #: Planner names: the CWC planner with the paper's box (QP) or ellipsoid (SOCP) CoM region, and
 #: the ZMP baseline (Tedrake et al. 2015).
 PLANNERS = ("cwc-polytope", "cwc-ellipsoid", "zmp")
+#: Files a comparison writes into its folder (an earlier run's not written again are removed).
+COMPARE_FILES = ("plan_*.json", "summary.json", "figures/*.png", "figures/*.pdf")
 #: Figure labels of the planners.
 LABELS = {
     "cwc-polytope": "CWC, polytopic CoM region",
@@ -322,13 +325,44 @@ def run_comparison(
         )
     if int(repeat) != repeat or repeat < 1:
         raise InvalidInputError(f"repeat = {repeat}; expected an integer >= 1.")
+    from .fileio import OutputFolder, check_output_folder
+
     start = time.perf_counter()
+    final_dir = check_output_folder(out_dir)
     scenario = get_scenario(scenario_name)
     lower = scenario.margin_lower_bound if margin_lower_bound is None else float(margin_lower_bound)
+    if margin_lower_bound is not None and not np.isfinite(lower):
+        raise InvalidInputError(
+            f"margin_lower_bound = {margin_lower_bound!r}; expected a finite number "
+            "[wrench norm] (or None: the scenario's)."
+        )
     if scaling is None:
         scaling = SCALING_KNOTS if scenario_name == "paper-flat" else ()
+    with OutputFolder(final_dir, owned=COMPARE_FILES) as folder:
+        summary = _compare(
+            scenario, scenario_name, folder.staging, progress, planners, figures, repeat,
+            scaling, lower, start,
+        )
+        # record the final paths, not the staging folder's
+        staging = str(folder.staging)
+        summary["files"] = json.loads(
+            json.dumps(summary["files"]).replace(json.dumps(staging)[1:-1], str(final_dir))
+        )
+        summary["files"]["summary"] = str(final_dir / "summary.json")
+        summary["run_time_s"] = time.perf_counter() - start
+        summary["table"] = format_summary(summary)
+        atomic_write(folder.path("summary.json"), dumps_json(summary, indent=2) + "\n")
+        for path in sorted(Path(staging).rglob("*")):
+            if path.is_file():
+                folder.path(path.relative_to(staging).as_posix())
+    _log(progress, f"done in {summary['run_time_s']:.1f} s: {final_dir}")
+    return summary
+
+
+def _compare(scenario, scenario_name, out_dir, progress, planners, figures, repeat, scaling,
+             lower, start) -> dict:
+    """The body of :func:`run_comparison`: plans and figures into ``out_dir``; the summary."""
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     _log(progress, f"{scenario.name}: {scenario.description}")
 
     plans, records, evaluations, files = {}, {}, {}, {"plans": {}}
@@ -404,11 +438,6 @@ def run_comparison(
         "files": files,
         "run_time_s": None,
     }
-    summary["run_time_s"] = time.perf_counter() - start
-    files["summary"] = str(out_dir / "summary.json")
-    summary["table"] = format_summary(summary)
-    Path(files["summary"]).write_text(json.dumps(summary, indent=2) + "\n")
-    _log(progress, f"done in {summary['run_time_s']:.1f} s: {out_dir}")
     return summary
 
 

@@ -28,3 +28,22 @@ def finite_array(name: str, value, shape: tuple[int, ...],
             f"{name} = {array.tolist()} contains NaN or infinite values; expected finite numbers."
         )
     return array
+
+
+def finite_scalar(name: str, value, unit: str = "", positive: bool = False,
+                  error: type[Exception] = InvalidInputError) -> float:
+    """``value`` as a finite float (``> 0`` if ``positive``), else ``error`` naming it.
+
+    Strings, dicts, arrays and booleans are refused (a number is expected).
+    """
+    import numbers
+
+    units = f" {unit}" if unit else ""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise error(f"{name} = {value!r} (a {type(value).__name__}); expected a number{units}.")
+    number = float(value)
+    if not np.isfinite(number):
+        raise error(f"{name} = {number}{units}; expected a finite number.")
+    if positive and number <= 0:
+        raise error(f"{name} = {number}{units}; expected a value > 0.")
+    return number

@@ -10,13 +10,15 @@ import numpy as np
 
 from ..contact.schedule import ContactSchedule
 from ..contact.wrench_cone import ContactWrenchCone, WrenchConeCache
-from ..exceptions import InvalidInputError, PlanningError
+from ..exceptions import InvalidInputError, PlanningError, SolverError
 from ..geometry.spatial import GRAVITY
 from ..regions.ellipsoid import ComEllipsoid
 from ..regions.paper_box import paper_box_regions
 from ..regions.polytope import ComPolytope
 from ..solvers.base import QpBackend
 from ..solvers.registry import get_backend
+from ..validation import finite_array
+from ..validation import finite_scalar as _finite_scalar
 from .plan import CentroidalPlan, phase_records
 from .problem import BoundaryConditions, CwcProblem
 from .weights import CwcWeights
@@ -25,6 +27,8 @@ from .weights import CwcWeights
 DEFAULT_SOLVER = "knot-ipm"
 #: Default backend for the ellipsoidal (second-order cone) variant.
 DEFAULT_SOCP_SOLVER = "clarabel"
+#: Backends that solve second-order cones (the ellipsoid regions' SOCP).
+SOCP_SOLVERS = ("clarabel",)
 #: Built-in CoM regions: derived from the robot's kinematics (``robots/<name>_com_region.json``,
 #: QP) and the largest axis-aligned ellipsoid inside them (SOCP); the paper's box (QP) and the
 #: ellipsoid with the box's axes (SOCP), for the paper's experiments; the kinematic region alone;
@@ -201,23 +205,62 @@ class CwcPlanner:
     ):
         """Compute the cones and regions of every phase (see the class docstring)."""
         start = time.perf_counter()
+        if not isinstance(schedule, ContactSchedule):
+            raise InvalidInputError(
+                f"schedule is a {type(schedule).__name__}; expected a ContactSchedule (e.g. "
+                "ContactSchedule.from_footsteps(...))."
+            )
         self.schedule = schedule
-        self.mass = float(mass)
+        self.mass = _finite_scalar("mass", mass, "kg", positive=True)
+        if not isinstance(robot, str):
+            raise InvalidInputError(f"robot = {robot!r}; expected a robot name (str).")
         self.robot = robot
-        self.gravity = np.asarray(gravity, float)
+        self.gravity = finite_array("gravity", gravity, (3,))
+        if not np.linalg.norm(self.gravity) > 0:
+            raise InvalidInputError(
+                f"gravity = {self.gravity.tolist()} m/s^2; expected a non-zero vector, e.g. "
+                "[0, 0, -9.81]."
+            )
+        if nominal_com_height is not None:
+            nominal_com_height = _finite_scalar(
+                "nominal_com_height", nominal_com_height, "m", positive=True
+            )
+        margin_lower_bound = _finite_scalar("margin_lower_bound", margin_lower_bound, "")
+        if isinstance(n_edges, bool) or not isinstance(n_edges, (int, np.integer)) or n_edges < 3:
+            raise InvalidInputError(
+                f"n_edges = {n_edges!r}; expected a whole number of friction-pyramid edges >= 3 "
+                "(Fig. 2: 4)."
+            )
+        if pyramid not in ("inner", "outer"):
+            raise InvalidInputError(f"pyramid = {pyramid!r}; expected 'inner' or 'outer'.")
+        if momentum_bound not in ("auto", "box", "vertices"):
+            raise InvalidInputError(
+                f"momentum_bound = {momentum_bound!r}; expected 'auto', 'box' or 'vertices'."
+            )
         self.cache = cache or WrenchConeCache(n_edges, pyramid)
         if (self.cache.n_edges, self.cache.pyramid) != (n_edges, pyramid):
             raise InvalidInputError("the cone cache was built for other n_edges / pyramid.")
         self.cones: list[ContactWrenchCone] = [
             self.cache.get(list(phase.contacts)) for phase in schedule.phases
         ]
-        self.disturbance_norm = (
-            np.eye(6) if disturbance_norm is None else np.asarray(disturbance_norm, float)
-        )
+        if disturbance_norm is None:
+            self.disturbance_norm = np.eye(6)
+        else:
+            self.disturbance_norm = finite_array("disturbance_norm (Q_w)", disturbance_norm, (6, 6))
+            if not np.allclose(self.disturbance_norm, self.disturbance_norm.T) or np.min(
+                np.linalg.eigvalsh(0.5 * (self.disturbance_norm + self.disturbance_norm.T))
+            ) <= 0:
+                raise InvalidInputError(
+                    "disturbance_norm (Q_w) must be symmetric positive definite (6, 6); "
+                    "default: the identity (Sec. IV-A)."
+                )
         if disturbance_points is None:
             centers = np.array([phase.support_center for phase in schedule.phases])
             disturbance_points = centers[schedule.phase_of_knot]
-        self.disturbance_points = np.asarray(disturbance_points, float)
+        self.disturbance_points = finite_array(
+            f"disturbance_points (one point p_w [m] per knot, {schedule.n_knots} knots)",
+            disturbance_points, (schedule.n_knots, 3),
+        )
         self.momentum_bound = momentum_bound
         self.margin_lower_bound = float(margin_lower_bound)
         self.n_edges, self.pyramid = n_edges, pyramid
@@ -343,11 +386,33 @@ class CwcPlanner:
             PlanningError: the schedule is infeasible (names the first phase and knot and the
                 likely cause), or the solver failed.
         """
+        if boundary is not None and not isinstance(boundary, BoundaryConditions):
+            raise InvalidInputError(
+                f"boundary is a {type(boundary).__name__}; expected BoundaryConditions (e.g. "
+                "BoundaryConditions(initial_com=[x, y, z])) or None."
+            )
+        if weights is not None and not isinstance(weights, CwcWeights):
+            raise InvalidInputError(
+                f"weights is a {type(weights).__name__}; expected CwcWeights or None."
+            )
+        if not isinstance(relax, bool):
+            raise InvalidInputError(f"relax = {relax!r}; expected True or False.")
         boundary = boundary or self.default_boundary()
         weights = weights or CwcWeights()
         if solver is None:
             solver = DEFAULT_SOCP_SOLVER if self.is_ellipsoidal else DEFAULT_SOLVER
+        if not isinstance(solver, (str, QpBackend)):
+            raise InvalidInputError(
+                f"solver = {solver!r}; expected a backend name (knot-ipm, piqp, proxsuite, "
+                "clarabel), a QpBackend, or None."
+            )
         backend = get_backend(solver)
+        if self.is_ellipsoidal and backend.name not in SOCP_SOLVERS:
+            raise SolverError(
+                f"solver {backend.name!r} solves QPs only, but ellipsoid CoM regions make this "
+                f"problem an SOCP (second-order cones, eq. 19); use solver='clarabel' (the "
+                "default for ellipsoids) or a polytope region."
+            )
         if not relax:
             self._check_boundary(boundary)
         start = time.perf_counter()
