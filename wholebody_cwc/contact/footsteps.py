@@ -81,6 +81,7 @@ def sole_on_surface(
     The sole frame gets the face's rotation; its origin lies in the face's plane, shifted so that
     the polygon's vertex centroid is the point of the face vertically below/above (x, y), moved
     inside the face (at least ``edge_margin`` [m] from its edges) if the polygon would overhang.
+    The point (x, y) itself must lie on the face: a sole is never moved onto it from elsewhere.
 
     Args:
         surface: The terrain face.
@@ -94,7 +95,7 @@ def sole_on_surface(
         The :class:`ContactSurface` (friction: the face's mu).
 
     Raises:
-        GeometryError: the sole does not fit on the face.
+        GeometryError: the sole does not fit on the face, or (x, y) is off the face.
     """
     vertices = np.asarray(sole_vertices, float)
     rotation = surface.rotation
@@ -111,6 +112,15 @@ def sole_on_surface(
             f"the sole ({np.ptp(vertices[:, 0]):.3f} x {np.ptp(vertices[:, 1]):.3f} m) does not "
             f"fit on surface {surface.name!r} ({surface.size[0]:.3f} x {surface.size[1]:.3f} m) "
             f"with an edge margin of {edge_margin} m; use larger blocks or a smaller margin."
+        )
+    outside = np.abs(uv) - half
+    if np.any(outside > 1e-9):
+        raise GeometryError(
+            f"{name}: the requested sole centre ({x:.3f}, {y:.3f}) m is "
+            f"{float(np.max(outside)):.3f} m outside surface {surface.name!r} (centred at "
+            f"{np.round(surface.position, 3).tolist()} m, size "
+            f"{np.round(surface.size, 3).tolist()} m); a sole is never moved onto a surface "
+            "silently: request a point on the surface."
         )
     uv = np.clip(uv, lower, upper)
     position = surface.position + rotation[:, :2] @ (uv - centre)

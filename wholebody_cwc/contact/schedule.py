@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..exceptions import InvalidInputError
+from ..exceptions import GeometryError, InvalidInputError
 from .surface import ContactSurface
 
 FEET = ("left", "right")
@@ -34,6 +34,37 @@ class Footstep:
         """Validate the foot name."""
         if self.foot not in FEET:
             raise InvalidInputError(f"footstep foot = {self.foot!r}; expected one of {FEET}.")
+
+
+def check_stance(left: ContactSurface, right: ContactSurface, where: str = "stance") -> None:
+    """Two soles of a double support: not crossed, not overlapping (horizontal projection).
+
+    In the left sole's horizontal frame, the right sole's centre must lie to the right (−y) by
+    at least half the left sole's width plus half the right sole's width (each sole's extent
+    along its own y axis).
+
+    Raises:
+        GeometryError: crossing or overlapping soles (the message gives the distances).
+    """
+    axis = np.array(left.rotation[:2, 1], float)
+    norm = float(np.linalg.norm(axis))
+    if norm < 1e-9:  # a vertical sole: nothing to compare
+        return
+    axis /= norm
+    lateral = float(-(right.center[:2] - left.center[:2]) @ axis)
+    needed = 0.5 * (np.ptp(left.vertices[:, 1]) + np.ptp(right.vertices[:, 1]))
+    if lateral < 0:
+        raise GeometryError(
+            f"{where}: the right sole {right.name!r} is {-lateral:.3f} m to the LEFT of the left "
+            f"sole {left.name!r}: the feet cross. Put the right foot to the right (by at least "
+            f"{needed:.3f} m, the soles' width), or pass allow_unusual=True."
+        )
+    if lateral < needed - 1e-6:
+        raise GeometryError(
+            f"{where}: soles {left.name!r} and {right.name!r} are {lateral:.3f} m apart "
+            f"laterally; they overlap: at least {needed:.3f} m (the soles' width) is needed. "
+            "Widen the stance, or pass allow_unusual=True."
+        )
 
 
 @dataclass(frozen=True)
@@ -163,6 +194,11 @@ class ContactSchedule:
     @classmethod
     def from_phases(cls, phases: Sequence[ContactPhase], dt: float) -> ContactSchedule:
         """Knots every ~``dt`` [s]: each phase gets ``max(1, round(duration / dt))`` intervals."""
+        from ..validation import finite_scalar
+
+        dt = finite_scalar("dt (knot spacing)", dt, "s", positive=True)
+        if len(phases) == 0:
+            raise InvalidInputError("phases is empty; a schedule needs at least one phase.")
         times = [phases[0].start]
         for phase in phases:
             n = max(1, round(phase.duration / dt))
@@ -176,20 +212,40 @@ class ContactSchedule:
         initial_right: ContactSurface,
         footsteps: Sequence[Footstep],
         timing: GaitTiming | None = None,
+        allow_unusual: bool = False,
     ) -> ContactSchedule:
         """Walk: initial double support, then single/double support for every footstep.
+
+        Every double support is checked (:func:`check_stance`): the right sole lies to the right
+        of the left one (no crossing) and the soles are apart laterally by at least their
+        half-widths' sum (no overlap).
 
         Args:
             initial_left: Left sole contact at the start.
             initial_right: Right sole contact at the start.
             footsteps: Footsteps in order; consecutive steps normally alternate feet.
             timing: Phase durations and knot spacing (defaults: :class:`GaitTiming`).
+            allow_unusual: Skip the stance checks (crossing or overlapping feet, for research).
 
         Returns:
             The schedule; with no footsteps, a single double-support phase.
+
+        Raises:
+            GeometryError: crossing or overlapping soles in a double support.
         """
+        if timing is not None and not isinstance(timing, GaitTiming):
+            raise InvalidInputError(
+                f"timing is a {type(timing).__name__}; expected GaitTiming or None."
+            )
+        for label, contact in (("initial_left", initial_left), ("initial_right", initial_right)):
+            if not isinstance(contact, ContactSurface):
+                raise InvalidInputError(
+                    f"{label} is a {type(contact).__name__}; expected a ContactSurface."
+                )
         timing = timing or GaitTiming()
         where = {"left": initial_left, "right": initial_right}
+        if not allow_unusual:
+            check_stance(initial_left, initial_right, "the initial stance")
         phases = []
         t = 0.0
         first_duration = timing.initial_double_support if footsteps else timing.final_double_support
@@ -202,6 +258,8 @@ class ContactSchedule:
             phases.append(ContactPhase((where[stance],), (stance,), t, t + timing.single_support))
             t += timing.single_support
             where[step.foot] = step.surface
+            if not allow_unusual:
+                check_stance(where["left"], where["right"], f"footsteps[{k}] ({step.foot})")
             last = k == len(footsteps) - 1
             duration = timing.final_double_support if last else timing.double_support
             phases.append(ContactPhase((where["left"], where["right"]), FEET, t, t + duration))

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import numbers
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -12,6 +13,8 @@ from ..validation import finite_array
 
 #: Valid friction-pyramid kinds (see :meth:`ContactSurface.friction_cone_edges`).
 PYRAMID_KINDS = ("inner", "outer")
+#: Largest friction coefficient accepted without ``allow_unusual=True``.
+MAX_MU = 2.0
 
 
 def _as_finite(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
@@ -74,7 +77,9 @@ class ContactSurface:
         position: Origin of the contact frame in world [m], (3,).
         rotation: Contact-to-world rotation (3, 3); column 2 is the surface normal.
         vertices: Convex polygon in the contact plane, in the contact frame [m], (M, 2).
-        mu: Coulomb friction coefficient (dimensionless, > 0).
+        mu: Coulomb friction coefficient (dimensionless), ``0 < mu <= MAX_MU`` (2: already
+            more than rubber on dry concrete, ~1) unless ``allow_unusual``.
+        allow_unusual: Accept ``mu > MAX_MU`` (research on very sticky contacts).
     """
 
     name: str
@@ -82,6 +87,7 @@ class ContactSurface:
     rotation: np.ndarray
     vertices: np.ndarray
     mu: float
+    allow_unusual: bool = field(default=False, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         """Validate and normalize the inputs."""
@@ -95,11 +101,24 @@ class ContactSurface:
                 f"ContactSurface {self.name!r} rotation {rotation.tolist()} is not a rotation "
                 "matrix (orthonormal, det +1)."
             )
+        if not isinstance(self.name, str):
+            raise InvalidInputError(f"ContactSurface name = {self.name!r}; expected a str.")
+        if isinstance(self.mu, bool) or not isinstance(self.mu, numbers.Real):
+            raise InvalidInputError(
+                f"ContactSurface {self.name!r} has friction coefficient mu = {self.mu!r} (a "
+                f"{type(self.mu).__name__}); expected a number, e.g. 1.0."
+            )
         mu = float(self.mu)
         if not np.isfinite(mu) or mu <= 0.0:
             raise InvalidInputError(
                 f"ContactSurface {self.name!r} has friction coefficient mu = {self.mu}; expected a "
                 "finite number > 0 (e.g. 1.0 on dry ground, 0.4 on the paper's tilted course)."
+            )
+        if mu > MAX_MU and not self.allow_unusual:
+            raise InvalidInputError(
+                f"ContactSurface {self.name!r} has friction coefficient mu = {mu}; expected "
+                f"0 < mu <= {MAX_MU} (dry rubber on concrete is about 1). Pass "
+                "allow_unusual=True for a deliberately unusual contact."
             )
         vertices = validate_convex_polygon(self.vertices, f"ContactSurface {self.name!r} polygon")
         for key, value in (
@@ -122,6 +141,7 @@ class ContactSurface:
         width: float,
         mu: float,
         center=(0.0, 0.0),
+        allow_unusual: bool = False,
     ) -> ContactSurface:
         """Rectangular contact of ``length`` (along t_x) by ``width`` (along t_y) [m].
 
@@ -133,8 +153,14 @@ class ContactSurface:
             width: Full size along the local y axis [m] (> 0).
             mu: Friction coefficient (> 0).
             center: Rectangle centre in the contact frame [m] (2,).
+            allow_unusual: Accept ``mu > MAX_MU``.
         """
         for label, value in (("length", length), ("width", width)):
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
+                raise GeometryError(
+                    f"ContactSurface {name!r} rectangle {label} = {value!r}; expected a number "
+                    "> 0 [m]."
+                )
             if not np.isfinite(value) or value <= 0:
                 raise GeometryError(
                     f"ContactSurface {name!r} rectangle {label} = {value} m; expected > 0."
@@ -144,7 +170,10 @@ class ContactSurface:
         vertices = np.array(
             [[cx + hx, cy + hy], [cx - hx, cy + hy], [cx - hx, cy - hy], [cx + hx, cy - hy]]
         )
-        return cls(name, np.asarray(position, float), np.asarray(rotation, float), vertices, mu)
+        return cls(
+            name, np.asarray(position, float), np.asarray(rotation, float), vertices, mu,
+            allow_unusual,
+        )
 
     @property
     def normal(self) -> np.ndarray:

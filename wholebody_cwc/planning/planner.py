@@ -376,7 +376,8 @@ class CwcPlanner:
                 None picks :data:`DEFAULT_SOLVER` (polytopes) or :data:`DEFAULT_SOCP_SOLVER`
                 (ellipsoids).
             relax: Return the least-violating plan instead of raising when infeasible; its
-                violations are in ``plan.extra["violations"]``.
+                violations are in ``plan.extra["violations"]`` (none when the problem is
+                feasible: then the plan is the plain optimum).
             initial_guess: Warm start for backends that use one.
 
         Returns:
@@ -415,6 +416,10 @@ class CwcPlanner:
             )
         if not relax:
             self._check_boundary(boundary)
+        else:
+            plan = self._plain_if_feasible(boundary, weights, backend, initial_guess)
+            if plan is not None:
+                return plan
         start = time.perf_counter()
         problem = self.problem(boundary, weights, relax)
         build_time = time.perf_counter() - start
@@ -431,6 +436,28 @@ class CwcPlanner:
         plan = self._make_plan(problem, solution, build_time)
         if relax:
             plan.extra["violations"] = [vars(v) for v in self._violations(problem, solution.x)]
+        return plan
+
+    def _plain_if_feasible(self, boundary, weights, backend, initial_guess):
+        """``relax=True``: the plain problem's plan if it is feasible (no violations), else None.
+
+        The relaxed problem penalizes the slacks linearly (``relax_penalty``, 1e4); such an L1
+        penalty is exact only when it exceeds the constraints' multipliers. A small CoM region
+        (or large objective weights) makes those multipliers larger, and the relaxed optimum then
+        trades a little violation for objective even though the problem is feasible (a 0.1 mm
+        CoM box: 8 region "violations" up to 1.9 mm; a standing phase with ``margin`` weight
+        1e3: 64 up to 13 mm). The least-violating plan of a feasible problem has no violation:
+        that is the plain optimum, so it is tried first.
+        """
+        start = time.perf_counter()
+        problem = self.problem(boundary, weights, relax=False)
+        build_time = time.perf_counter() - start
+        solution = backend.solve(problem.qp(), initial_guess)
+        if not solution.found:
+            return None
+        plan = self._make_plan(problem, solution, build_time)
+        plan.extra["relaxed"] = True
+        plan.extra["violations"] = []
         return plan
 
     def _make_plan(self, problem: CwcProblem, solution, build_time: float) -> CentroidalPlan:

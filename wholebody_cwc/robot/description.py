@@ -8,6 +8,7 @@ registry and call :meth:`wholebody_cwc.Humanoid.from_urdf`.
 from __future__ import annotations
 
 import importlib.metadata
+import math
 import tomllib
 from dataclasses import dataclass, field
 from functools import cache
@@ -96,6 +97,24 @@ class RobotDescription:
     sole_center: tuple[float, float] = (0.0, 0.0)
     added_frames: tuple[AddedFrame, ...] = ()
     source: Path | None = None
+
+    def __post_init__(self) -> None:
+        """Check the soles: positive finite sizes, two different frames."""
+        where = f"robot {self.name!r}" + (f" ({self.source})" if self.source else "")
+        for label in ("sole_length", "sole_width"):
+            value = getattr(self, label)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                math.isfinite(value) and value > 0
+            ):
+                raise RobotFileError(
+                    f"{where}: {label} = {value!r} m; expected a finite size > 0 [m] (e.g. "
+                    "0.2 x 0.1 m for an adult-size humanoid)."
+                )
+        if self.left_sole_frame == self.right_sole_frame:
+            raise RobotFileError(
+                f"{where}: left and right soles are the same frame {self.left_sole_frame!r}; "
+                "give each foot its own sole frame."
+            )
 
 
 def robot_names() -> list[str]:
