@@ -11,7 +11,24 @@ figures) → the application: :mod:`~wholebody_cwc.walk`, :mod:`~wholebody_cwc.e
 :mod:`~wholebody_cwc.benchmark`, :mod:`~wholebody_cwc.cli`.
 """
 
-from .contact import (
+import sys as _sys
+
+
+def _interrupted_while_importing(kind, value, traceback):  # pragma: no cover - needs a Ctrl-C
+    """Ctrl-C during this (slow) import: ``interrupted``, exit 130, no traceback (CLI contract)."""
+    if issubclass(kind, KeyboardInterrupt):
+        import os
+
+        print("interrupted", file=_sys.stderr, flush=True)
+        os._exit(130)
+    _previous_hook(kind, value, traceback)
+
+
+# only while the package itself is being imported; restored at the end of this file
+_previous_hook = _sys.excepthook
+_sys.excepthook = _interrupted_while_importing
+
+from .contact import (  # noqa: E402
     ContactPhase,
     ContactSchedule,
     ContactSurface,
@@ -29,7 +46,7 @@ from .contact import (
     load_footsteps,
     save_footsteps,
 )
-from .exceptions import (
+from .exceptions import (  # noqa: E402
     FrameNotFoundError,
     GeometryError,
     InvalidInputError,
@@ -42,8 +59,8 @@ from .exceptions import (
     SolverError,
     WholeBodyCwcError,
 )
-from .geometry import GRAVITY, skew, wrench_transform
-from .planning import (
+from .geometry import GRAVITY, skew, wrench_transform  # noqa: E402
+from .planning import (  # noqa: E402
     DEFAULT_SOLVER,
     BoundaryConditions,
     CentroidalPlan,
@@ -60,7 +77,7 @@ from .planning import (
     plan_zmp,
     plan_zmp_trajectory,
 )
-from .regions import (
+from .regions import (  # noqa: E402
     ComEllipsoid,
     ComPolytope,
     FootCoMRegion,
@@ -71,16 +88,16 @@ from .regions import (
     regenerate_regions,
     soundness_check,
 )
-from .robot import (
+from .robot import (  # noqa: E402
     Humanoid,
     RobotDescription,
     load_robot_description,
     robot_names,
     sole_rectangle_from_collision,
 )
-from .solvers import QpProblem, QpSolution, get_backend
-from .walk import WalkResult, run_walk
-from .wholebody import (
+from .solvers import QpProblem, QpSolution, get_backend  # noqa: E402
+from .walk import WalkResult, run_walk  # noqa: E402
+from .wholebody import (  # noqa: E402
     ConsistencyReport,
     SwingParameters,
     TrackingWeights,
@@ -161,3 +178,6 @@ __all__ = [
     "track_plan",
     "wrench_transform",
 ]
+
+if _sys.excepthook is _interrupted_while_importing:
+    _sys.excepthook = _previous_hook

@@ -139,8 +139,25 @@ def run_benchmarks(
     Each solver's scaling sweep is timed in interleaved rounds (:func:`_run_interleaved`), so
     that time(4000) / time(500) compares like with like on this shared machine; each backend's
     paper-flat runs go back to back.
+
+    Raises:
+        InvalidInputError: ``repeat`` not a whole number >= 1, a knot count < 2, or solvers
+            not a non-empty sequence of backend names.
     """
     from tqdm import tqdm
+
+    from .exceptions import InvalidInputError
+    from .solvers.registry import BACKENDS
+
+    if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
+        raise InvalidInputError(f"repeat = {repeat!r}; expected a whole number of runs >= 1.")
+    if isinstance(solvers, str) or not solvers or any(s not in BACKENDS for s in solvers):
+        raise InvalidInputError(
+            f"solvers = {solvers!r}; expected a non-empty sequence of backend names from "
+            f"{', '.join(BACKENDS)}."
+        )
+    if any(isinstance(n, bool) or not isinstance(n, int) or n < 2 for n in scaling):
+        raise InvalidInputError(f"scaling = {scaling!r}; expected knot counts >= 2.")
 
     robot = Humanoid.from_name("talos")
     weights = CwcWeights()
