@@ -546,7 +546,8 @@ def _corrupt(data, field, value):
         ("knots.phase.10", 999, ["knots.phase[10] = 999", "out of range"]),
         ("knots.t.7", 0.0, ["knots.t is not strictly increasing", "t[6]"]),
         ("mass", -90.0, ["mass = -90.0", "> 0"]),
-        ("phases", lambda phases: phases[:-1], ["phase list", "disagree"]),
+        ("phases", lambda phases: phases[:-1], ["knots.phase", "24 phases", "out of range"]),
+        ("knots.phase.0", 1, ["phase list", "disagree"]),
         ("com_region.per_phase", lambda p: p[:3], ["com_region.per_phase has 3 entries"]),
         ("disturbance.Q_w", [[1.0]], ["disturbance.Q_w", "(6, 6)"]),
         ("gravity", "down", ["gravity"]),
@@ -555,12 +556,14 @@ def _corrupt(data, field, value):
 def test_plan_file_validated_on_load(tmp_path, flat_plan, field, value, words):
     data = json.loads(json.dumps(flat_plan.to_dict()))
     data = _corrupt(data, field, value)
-    path = tmp_path / "bad.json"
-    path.write_text(json.dumps(data))  # Python's json writes NaN: load must still refuse it
     with pytest.raises(PlanFileError) as info:
-        CentroidalPlan.load(path)
+        CentroidalPlan.from_dict(data, "bad.json")
     for word in words:
         assert word in str(info.value), str(info.value)
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(data))  # Python's json writes NaN: load refuses it too
+    with pytest.raises(PlanFileError, match="bad.json"):
+        CentroidalPlan.load(path)
 
 
 def test_plan_with_nan_is_never_written(tmp_path, flat_plan):

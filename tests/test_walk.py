@@ -23,7 +23,7 @@ def test_walk_writes_every_file(walk):
     plan = CentroidalPlan.load(out / "plan.json")
     np.testing.assert_array_equal(plan.r, result.plan.r)
     data = np.load(out / "motion.npz", allow_pickle=False)
-    assert set(data.files) == {"t", "q", "v", "joint_names", "robot"}
+    assert set(data.files) == {"t", "q", "v", "joint_names", "robot", "provenance"}
     assert data["q"].shape == (len(data["t"]), result.robot.nq)
     assert json.loads((out / "plan.json").read_text())["format"] == "wholebody_cwc.plan"
     assert set(result.stage_times) >= {"loading", "solve", "tracking", "export"}

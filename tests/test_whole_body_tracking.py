@@ -154,7 +154,7 @@ def test_npz_round_trip_is_exact(cases, tmp_path):
     _, _, motion, _ = cases["g1-flat"]
     path = motion.save_npz(tmp_path / "motion.npz")
     with np.load(path) as data:
-        assert sorted(data.files) == sorted(NPZ_KEYS)
+        assert sorted(data.files) == sorted([*NPZ_KEYS, "provenance"])
     loaded = WholeBodyMotion.load_npz(path)
     for key in ("t", "q", "v"):
         assert np.array_equal(getattr(loaded, key), getattr(motion, key))

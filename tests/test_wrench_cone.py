@@ -55,7 +55,8 @@ def same_rows_up_to_scale(a: np.ndarray, b: np.ndarray, tol: float = 1e-9) -> bo
 
 def flat(name, x, y, length=0.2, width=0.1, mu=1.0, yaw=0.0):
     return ContactSurface.rectangle(
-        name, [x, y, 0.0], rotation_about_axis([0, 0, 1], yaw), length, width, mu
+        name, [x, y, 0.0], rotation_about_axis([0, 0, 1], yaw), length, width, mu,
+        allow_unusual=mu > 2,  # mu = 30: friction out of the way (the ZMP criterion)
     )
 
 
