@@ -19,7 +19,13 @@ import warnings
 from pathlib import Path
 
 from .exceptions import SolverError, WholeBodyCwcError
-from .fileio import check_output_file, check_output_folder, describe_os_error
+from .fileio import (
+    check_output_file,
+    check_output_folder,
+    describe_os_error,
+    interrupted,
+    note_interrupt,
+)
 from .planning.planner import REGION_KINDS, REGION_NAMES
 
 
@@ -343,7 +349,20 @@ class _Terminated(KeyboardInterrupt):
 
 
 def _on_sigterm(number, frame):
+    note_interrupt(number)
     raise _Terminated
+
+
+def _on_sigint(number, frame):
+    note_interrupt(number)
+    raise KeyboardInterrupt
+
+
+def _quiet_unraisable(unraisable):
+    """Hide a KeyboardInterrupt swallowed in a C callback (it is recorded, not lost)."""
+    if issubclass(unraisable.exc_type, KeyboardInterrupt):
+        return
+    sys.__unraisablehook__(unraisable)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -357,13 +376,18 @@ def main(argv: list[str] | None = None) -> int:
         argv = ["walk", *argv]
     args = parser.parse_args(argv)
     args.argv = argv
-    previous = None
+    previous = previous_int = None
     try:
         previous = signal.signal(signal.SIGTERM, _on_sigterm)
+        previous_int = signal.signal(signal.SIGINT, _on_sigint)
     except ValueError:  # not the main thread
         pass
+    sys.unraisablehook = _quiet_unraisable
     try:
-        return args.func(args)
+        code = args.func(args)
+        if interrupted():  # swallowed somewhere (a C callback): still an interrupt
+            raise KeyboardInterrupt
+        return code
     except KeyboardInterrupt:
         if debug:
             traceback.print_exc()
@@ -382,6 +406,9 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+        if previous_int is not None:
+            signal.signal(signal.SIGINT, previous_int)
+        sys.unraisablehook = sys.__unraisablehook__
 
 
 if __name__ == "__main__":

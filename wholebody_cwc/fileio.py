@@ -245,6 +245,24 @@ def sha256_of(path) -> str:
     return digest.hexdigest()
 
 
+# ------------------------------------------------------------------------------ interrupts
+_INTERRUPTS: list[int] = []
+
+
+def note_interrupt(number: int = signal.SIGINT) -> None:
+    """Record an interrupt (the CLI's signal handler calls it before raising KeyboardInterrupt).
+
+    A KeyboardInterrupt raised inside a C callback (numba's compiler cache, for one) is
+    swallowed by Python; the record makes :class:`OutputFolder` refuse to commit anyway.
+    """
+    _INTERRUPTS.append(number)
+
+
+def interrupted() -> bool:
+    """Whether an interrupt was recorded by :func:`note_interrupt`."""
+    return bool(_INTERRUPTS)
+
+
 # ------------------------------------------------------------------------------ folders
 def _pid_alive(pid: int) -> bool:
     try:
@@ -380,6 +398,8 @@ class OutputFolder:
         """Commit on success; on any exception (Ctrl-C too) drop the staged files."""
         try:
             if kind is None:
+                if interrupted():  # a swallowed Ctrl-C: never commit an interrupted run
+                    raise KeyboardInterrupt
                 self._commit()
         finally:
             if self.staging is not None:
