@@ -118,9 +118,15 @@ def _doc_blocks():
 
 @pytest.mark.parametrize("code", list(_doc_blocks()))
 def test_every_doc_code_block_runs(code, tmp_path):
-    """Each ```python block of the README and docs/ runs as it stands, in an empty folder."""
+    """Each ```python block of the README and docs/ runs as it stands, in a fresh folder.
+
+    The folder holds only ``examples/`` (a link), as the repository root would for paths such as
+    ``examples/tilted_stones.toml``.
+    """
     import subprocess
     import sys
+
+    (tmp_path / "examples").symlink_to(ROOT / "examples")
 
     result = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
                             text=True, timeout=600)

@@ -141,7 +141,7 @@ def test_unknown_objective_is_named(talos):
 
 def test_weights_must_be_cwc_weights(walk):
     planner, boundary = walk
-    with pytest.raises(InvalidInputError, match="expected a CwcWeights"):
+    with pytest.raises(InvalidInputError, match="weights is a dict; expected CwcWeights"):
         planner.plan(boundary, weights={"margin": 1.0})
 
 

@@ -310,7 +310,8 @@ def _on_surface(entry: dict, terrain: Terrain | None, robot: Humanoid, label: st
         else surface.position[:2]
     )
     try:
-        contact = sole_on_surface(surface, robot.sole_vertices, xy[0], xy[1], "")
+        contact = sole_on_surface(surface, robot.sole_vertices, xy[0], xy[1],
+                                  str(entry.get("name", f"{entry.get('foot', 'the')} sole")))
     except GeometryError as error:
         raise FootstepFileError(f"{label}: {error}") from error
     if np.linalg.norm(contact.center[:2] - xy) > 1e-6:
