@@ -120,3 +120,17 @@ def test_derived_regions_on_tilted_soles_are_reachable(talos):
     assert all(any(c.normal[2] < 0.99 for c in schedule.phases[k].contacts) for k in phases)
     checks = soundness_check(talos, schedule, planner.regions, n_points=20, phases=phases)
     assert np.mean([c.rate for c in checks]) >= 0.9
+
+
+def test_a_stance_out_of_reach_is_named_before_planning(tmp_path, talos):
+    """A step too long for the legs: the derived region says so, naming the phase and soles."""
+    from wholebody_cwc import GeometryError
+
+    text = STONES.read_text().replace(
+        'surface = "block"\nxy = [0.55, -0.085]', 'surface = "ground"\nxy = [1.3, -0.3]')
+    path = tmp_path / "far.toml"
+    path.write_text(text)
+    course = load_course(path, talos)
+    with pytest.raises(GeometryError, match=r"phase 4 .*empty kinematic CoM region.*right_sole_2"):
+        CwcPlanner(course.schedule(), talos.mass, "talos",
+                   nominal_com_height=talos.nominal_com_height)
