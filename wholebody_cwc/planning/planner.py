@@ -109,6 +109,12 @@ def _intersect(kinematic: ComPolytope, box: ComPolytope) -> ComPolytope | None:
     return ComPolytope(a, b, vertices)
 
 
+#: Height range of the gait box above the lowest stance sole, in units of the nominal CoM height
+#: h. The floor 0.88 h (was 0.85 h) keeps the region out of the low CoMs that whole-body IK
+#: cannot reach on tilted stances: on Talos's tilted course 98.0 % of random region points are
+#: reached (worst phase 87.5 %) instead of 95.8 % (worst 70 %); 0.9 h cost G1's stairs half
+#: their smallest margin (7.9 → 3.6).
+GAIT_BOX_HEIGHTS = (0.88, 1.1)
 #: Horizontal size of the single-support gait box, relative to the double-support one: the CoM
 #: passes between the feet at lift-off and touch-down, at the box's back and front edges (with
 #: 1.0, Talos's 0.45 s double supports between 15 deg blocks have no feasible transition: the
@@ -127,9 +133,9 @@ def gait_boxes(
     middle of the stance soles (in single support :data:`SINGLE_SUPPORT_BOX_SCALE` times
     larger), or in double support, when ``kinematic`` regions are given, around
     the middle of their vertices (with feet far apart at different heights the reachable CoMs lie
-    off the soles' middle); vertically from ``0.85 h`` to ``1.1 h`` above the *lowest* stance sole
-    (h: nominal CoM height; the paper's box spans 0.94 h to 1.06 h above the soles' middle, which is
-    out of reach when one foot stands on a block).
+    off the soles' middle); vertically from ``0.88 h`` to ``1.1 h`` (:data:`GAIT_BOX_HEIGHTS`)
+    above the *lowest* stance sole (h: nominal CoM height; the paper's box spans 0.94 h to
+    1.06 h above the soles' middle, which is out of reach when one foot stands on a block).
     """
     h = 0.8 if nominal_com_height is None else float(nominal_com_height)
     side = 0.3 * h / 0.8
@@ -139,7 +145,7 @@ def gait_boxes(
         if kinematic is not None and phase.kind == "double":
             center[:2] = kinematic[index].vertices[:, :2].mean(axis=0)
         low = min(float(np.min(c.points[:, 2])) for c in phase.contacts)
-        z0, z1 = low + 0.85 * h, low + 1.1 * h
+        z0, z1 = low + GAIT_BOX_HEIGHTS[0] * h, low + GAIT_BOX_HEIGHTS[1] * h
         width = side * (SINGLE_SUPPORT_BOX_SCALE if phase.kind == "single" else 1.0)
         out.append(
             ComPolytope.box([center[0], center[1], 0.5 * (z0 + z1)], [width, width, z1 - z0])
