@@ -219,6 +219,42 @@ class WholeBodyMotion:
                 f"difference, motion vs model: {first})."
             )
 
+    def dynamics(self, humanoid, plan, acceleration=None):
+        """Momentum, contact wrench, forces, torques and own CWC margin of this motion.
+
+        Pinocchio only (and ProxSuite's dense QP for the force split); see
+        :func:`wholebody_cwc.wholebody.dynamics.motion_dynamics`.
+
+        Args:
+            humanoid: The :class:`~wholebody_cwc.Humanoid` the motion is for.
+            plan: The :class:`~wholebody_cwc.CentroidalPlan` it realizes (its cones, p_w, Q_w).
+            acceleration: Generalized accelerations (M, nv); None: finite differences of ``v``.
+
+        Returns:
+            A :class:`~wholebody_cwc.wholebody.dynamics.MotionDynamics`.
+        """
+        from .dynamics import motion_dynamics
+
+        return motion_dynamics(self, humanoid, plan, acceleration)
+
+    def self_collisions(self, humanoid, checker=None, stride: int = 1):
+        """Self-collisions of this motion on the URDF's collision geometry (Pinocchio + coal).
+
+        Args:
+            humanoid: The :class:`~wholebody_cwc.Humanoid` the motion is for.
+            checker: A :class:`~wholebody_cwc.wholebody.collision.SelfCollisionChecker` to reuse
+                (loading the meshes takes 0.5-2 s); None builds one.
+            stride: Check every ``stride``-th sample (1: all).
+
+        Returns:
+            A :class:`~wholebody_cwc.wholebody.collision.SelfCollisionReport`.
+        """
+        from .collision import SelfCollisionChecker
+
+        self.check_robot(humanoid)
+        checker = checker or SelfCollisionChecker(humanoid)
+        return checker.check_motion(self, stride=stride)
+
     def consistency_report(self, humanoid, plan) -> ConsistencyReport:
         """Compare this motion with ``plan`` using Pinocchio on ``q`` and ``v`` only.
 
