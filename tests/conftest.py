@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from wholebody_cwc import BoundaryConditions, ContactSchedule, CwcPlanner, GaitTiming, Humanoid
+from wholebody_cwc import BoundaryConditions, ContactSchedule, CwcPlanner, GaitTiming
 from wholebody_cwc.planning.scenarios import flat_walk_footsteps
 
 #: Timing of the planner tests' walks [s].
@@ -14,14 +14,10 @@ TIMING = GaitTiming(
 )
 
 
-@pytest.fixture(scope="session")
-def talos() -> Humanoid:
-    return Humanoid.from_name("talos")
-
-
-@pytest.fixture(scope="session")
-def g1() -> Humanoid:
-    return Humanoid.from_name("g1")
+# The session fixtures ``talos`` and ``g1`` (and ``paper_flat_plan``, ``flat_walk_plan``,
+# ``flat_walk_motion``) come from the package's own pytest plugin, wholebody_cwc.pytest_plugin
+# (a pytest11 entry point, active whenever the package is installed): one definition serves the
+# users' suites and this one, so the names cannot drift apart or shadow each other.
 
 
 @pytest.fixture

@@ -28,7 +28,8 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("planning",),
     ("wholebody",),
     ("viz",),
-    ("walk", "experiments", "benchmark", "cli", "__init__", "__main__"),  # the application
+    ("walk", "experiments", "benchmark", "cli", "testing", "pytest_plugin", "__init__",
+     "__main__"),  # the application, and the assertions and fixtures for users' tests
 )
 
 #: Narrower rules inside the order: the visualization draws plans and motions but never reaches
