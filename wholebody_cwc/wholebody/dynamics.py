@@ -294,11 +294,13 @@ def motion_dynamics(motion, humanoid, plan, acceleration=None) -> MotionDynamics
     """
     import proxsuite
 
-    from .motion import check_plan_robot
-
     start = _time.perf_counter()
     motion.check_robot(humanoid)
-    check_plan_robot(humanoid, plan)
+    if not np.isclose(plan.mass, humanoid.mass, rtol=1e-6, atol=0.0):
+        raise InvalidInputError(
+            f"the plan's mass {plan.mass:.4f} kg differs from {humanoid.name!r}'s "
+            f"{humanoid.mass:.4f} kg; plan with the same robot."
+        )
     if motion.t[0] < plan.t[0] - 1e-9 or motion.t[-1] > plan.t[-1] + 1e-9:
         raise InvalidInputError(
             f"motion times {motion.t[0]:.3f}..{motion.t[-1]:.3f} s are outside the plan "

@@ -235,6 +235,8 @@ class WholeBodyMotion:
         """
         from .dynamics import motion_dynamics
 
+        self.check_robot(humanoid)
+        check_plan_robot(humanoid, plan)
         return motion_dynamics(self, humanoid, plan, acceleration)
 
     def self_collisions(self, humanoid, checker=None, stride: int = 1):
