@@ -43,6 +43,8 @@ class WalkResult:
         paths: Written files by kind.
         stage_times: Wall time of every stage [s].
         warnings: Low-margin warnings of the plan (one line a phase; empty when none).
+        dynamics: What the motion needs (momentum, wrench, own CWC margin, torques;
+            :class:`~wholebody_cwc.wholebody.dynamics.MotionDynamics`), or None.
     """
 
     robot: Humanoid
@@ -55,6 +57,7 @@ class WalkResult:
     paths: dict = field(default_factory=dict)
     stage_times: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)
+    dynamics: object = None
 
     def summary(self) -> str:
         """Short text: knots, solve time, margin, friction, tracking errors, stage times."""
@@ -71,6 +74,7 @@ class WalkResult:
             f"  tracking   CoM max {rep.com_error_max * 1e3:.3f} mm, stance soles max "
             f"{rep.stance_position_error_max * 1e3:.3f} mm / {rep.stance_angle_error_max:.3f} deg, "
             f"k_G RMS error {rep.momentum_error_rms:.3f} kg m^2/s",
+            *([f"  whole-body {self.dynamics.summary_line()}"] if self.dynamics else []),
             "  stages     " + ", ".join(f"{k} {v:.2f} s" for k, v in self.stage_times.items()),
         ]
         lines[3:3] = [f"  WARNING    low margin: {line}" for line in self.warnings]
@@ -386,16 +390,18 @@ def run_walk(
     motion = track_plan(humanoid, plan, progress=progress)
     report = motion.consistency_report(humanoid, plan)
     lap("tracking")
+    dynamics = motion.dynamics(humanoid, plan)
+    lap("dynamics")
 
     result = WalkResult(humanoid, ground, schedule, plan, evaluation, motion, report,
-                        warnings=warnings)
+                        warnings=warnings, dynamics=dynamics)
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         result.paths["plan"] = plan.save(out / "plan.json")
         result.paths["motion"] = motion.save_npz(out / "motion.npz")
         motion.save_csv(out / "motion.csv")
-        result.paths.update(_figures(plan, out / "figures"))
+        result.paths.update(_figures(plan, out / "figures", dynamics))
         lap("files")
         if html:
             result.paths["html"] = _export_html(
@@ -406,7 +412,7 @@ def run_walk(
     return result
 
 
-def _figures(plan, folder: Path) -> dict:
+def _figures(plan, folder: Path, dynamics=None) -> dict:
     from .viz.plots import plot_com, plot_margins, plot_momentum
 
     footsteps = []
@@ -418,7 +424,10 @@ def _figures(plan, folder: Path) -> dict:
                 footsteps.append(np.array(contact["points"]))
     paths = {
         "com_figure": plot_com({plan.planner: plan}, folder / "com.png", footsteps),
-        "margin_figure": plot_margins({plan.planner: plan}, folder / "margin.png"),
+        "margin_figure": plot_margins(
+            {plan.planner: plan}, folder / "margin.png",
+            whole_body=None if dynamics is None else {f"{plan.planner}, whole body": dynamics},
+        ),
     }
     if plan.planner == "cwc":
         paths["momentum_figure"] = plot_momentum(plan, folder / "momentum.png")

@@ -66,13 +66,24 @@ def plot_momentum(plan, path, label: str = "CWC") -> Path:
     return _save(fig, path)
 
 
-def plot_margins(plans: Mapping[str, object], path) -> Path:
-    """CWC margin ε of each plan against time (Fig. 7); grey bands: single support."""
+def plot_margins(plans: Mapping[str, object], path,
+                 whole_body: Mapping[str, object] | None = None) -> Path:
+    """CWC margin ε of each plan against time (Fig. 7); grey bands: single support.
+
+    Args:
+        plans: Label → plan (``t``, ``margin``): the planned margins at the knots.
+        path: PNG file to write.
+        whole_body: Label → anything with per-sample ``t`` and ``margin`` (a
+            :class:`~wholebody_cwc.wholebody.dynamics.MotionDynamics`): the whole-body motion's
+            own margin (eq. 8, the plan's cones), drawn thinner over the planned ones.
+    """
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 3.5))
     _shade_single_support(ax, next(iter(plans.values())))
     for label, plan in plans.items():
-        ax.plot(plan.t, plan.margin, label=label)
+        ax.plot(plan.t, plan.margin, label=f"{label} (plan)" if whole_body else label)
+    for label, motion in (whole_body or {}).items():
+        ax.plot(motion.t, motion.margin, lw=0.8, label=label)
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set(xlabel="t [s]", ylabel="CWC margin ε (eq. 8)", title="Contact wrench cone margin")
     ax.legend(loc="best")

@@ -6,7 +6,10 @@ joints (``addAllCollisionPairs``) and leaves out the pairs that touch by design:
 
 * with an SRDF (Talos): the pairs its ``disable_collisions`` entries name
   (``pinocchio.removeCollisionPairs``; adjacent links and pairs that never meet);
-* then, for every robot (G1 has no SRDF): the pairs that collide at the nominal posture
+* without an SRDF (G1): the pairs of adjacent links (parent and child of one joint), as an
+  SRDF's ``reason="Adjacent"`` entries do; whether they meet is the joint's range, and G1's
+  nearly touching wrist meshes made these pairs 95 % of the check's time;
+* then, for every robot: the pairs that collide at the nominal posture
   (``Humanoid.q_nominal``) or at the neutral configuration (``pinocchio.neutral``): neighbouring
   links whose meshes overlap at their joint. They are listed in
   :attr:`SelfCollisionChecker.ignored_pairs` (Talos: none after the SRDF; G1: the adjacent-link
@@ -95,6 +98,8 @@ class SelfCollisionChecker:
         geometry: Its collision :class:`pinocchio.GeometryModel` (pairs set up).
         ignored_pairs: ``(link_a, link_b)`` pairs left out because they collide at the nominal
             posture or the neutral configuration (after the SRDF's).
+        adjacent_pairs: ``(link_a, link_b)`` adjacent-link pairs left out (robots without an
+            SRDF only).
         n_srdf_disabled: Pairs the SRDF disabled.
         load_time_s: Time to load the meshes and set up the pairs [s].
     """
@@ -112,14 +117,33 @@ class SelfCollisionChecker:
             pin.removeCollisionPairs(model, self.geometry, str(srdf), False)
         self.n_srdf_disabled = n_all - len(self.geometry.collisionPairs)
         self._data = model.createData()
+        adjacent = set()
+        if srdf is None:
+            objects = self.geometry.geometryObjects
+            for k, pair in enumerate(self.geometry.collisionPairs):
+                a, b = objects[pair.first].parentJoint, objects[pair.second].parentJoint
+                if model.parents[a] == b or model.parents[b] == a:
+                    adjacent.add(k)
+        self.adjacent_pairs = sorted({self._links(k) for k in adjacent})
         ignored = set()
         for q in (humanoid.q_nominal, pin.neutral(model)):
             ignored |= set(self._colliding_indices(q))
         self.ignored_pairs = sorted({self._links(k) for k in ignored})
-        for k in sorted(ignored, reverse=True):
+        for k in sorted(ignored | adjacent, reverse=True):
             pair = self.geometry.collisionPairs[k]
             self.geometry.removeCollisionPair(pair)
         self._geometry_data = pin.GeometryData(self.geometry)
+        # bounding spheres (local AABB centre and radius) to skip pairs far apart (exact: a
+        # pair whose spheres do not meet cannot collide)
+        centres, radii = [], []
+        for item in self.geometry.geometryObjects:
+            item.geometry.computeLocalAABB()
+            centres.append(np.array(item.geometry.aabb_center, float))
+            radii.append(float(item.geometry.aabb_radius))
+        self._centres, self._radii = np.array(centres), np.array(radii)
+        pairs = self.geometry.collisionPairs
+        self._first = np.array([p.first for p in pairs], int)
+        self._second = np.array([p.second for p in pairs], int)
         self.load_time_s = _time.perf_counter() - start
 
     @property
@@ -140,9 +164,21 @@ class SelfCollisionChecker:
                               np.asarray(q, float), False)
         return [k for k, result in enumerate(data.collisionResults) if result.isCollision()]
 
+    def _colliding_pruned(self, q) -> list[int]:
+        """Indices of colliding pairs, testing only pairs whose bounding spheres meet."""
+        model, data, geometry_data = self.humanoid.model, self._data, self._geometry_data
+        pin.updateGeometryPlacements(model, data, self.geometry, geometry_data,
+                                     np.asarray(q, float))
+        placements = geometry_data.oMg
+        centres = np.array([placements[i].act(c) for i, c in enumerate(self._centres)])
+        gap = np.linalg.norm(centres[self._first] - centres[self._second], axis=1)
+        near = np.flatnonzero(gap <= self._radii[self._first] + self._radii[self._second])
+        return [int(k) for k in near
+                if pin.computeCollision(self.geometry, geometry_data, int(k))]
+
     def colliding_pairs(self, q) -> list[tuple[str, str]]:
         """``(link_a, link_b)`` of every checked pair that intersects at configuration ``q``."""
-        return [self._links(k) for k in self._colliding_indices(q, self._geometry_data)]
+        return [self._links(k) for k in self._colliding_pruned(q)]
 
     def check_motion(self, motion, stride: int = 1) -> SelfCollisionReport:
         """Check every ``stride``-th sample of ``motion`` (and its last one).
@@ -158,7 +194,7 @@ class SelfCollisionChecker:
         hits: dict[int, list[float]] = {}
         colliding = []
         for j in samples:
-            found = self._colliding_indices(motion.q[j], self._geometry_data)
+            found = self._colliding_pruned(motion.q[j])
             if found:
                 colliding.append(j)
             for k in found:
