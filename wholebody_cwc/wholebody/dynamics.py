@@ -349,7 +349,7 @@ def motion_dynamics(motion, humanoid, plan, acceleration=None) -> MotionDynamics
     force_residual = np.empty(m)
     torque_residual = np.empty(m)
     contact_names = []
-    torque_scale = np.ones(6)  # S: torques weighed by 1/(1 m)
+    per_phase: dict[int, _PhaseSplit] = {}
     qp, qp_phase, warm_starts, iterations, statuses = None, None, 0, 0, {}
     for j in range(m):
         q, v, a = motion.q[j], motion.v[j], acceleration[j]
@@ -358,27 +358,27 @@ def motion_dynamics(motion, humanoid, plan, acceleration=None) -> MotionDynamics
         momentum[j] = data.hg.vector
         rate[j] = data.dhg.vector
         force = rate[j, :3] - mass * gravity
-        wrench[j] = np.r_[force, rate[j, 3:] + np.cross(com[j], force)]
+        wrench[j, :3] = force
+        wrench[j, 3:] = rate[j, 3:] + _cross(com[j], force)
 
         # ---- force split: λ >= 0 on the phase's cone generators (eq. 1)
         index = int(phases[j])
-        phase_contacts = contacts[index]
-        generators = _generators(phase_contacts, plan.phases[index], n_edges, kind)
-        scaled = generators * torque_scale[:, None]  # G x = w / (m|g|), λ = m|g| x
-        target = wrench[j] * torque_scale / weight
-        n = scaled.shape[1]
-        hessian = scaled.T @ scaled + FORCE_REGULARIZATION * np.eye(n)
-        gradient = -scaled.T @ target
-        if qp is None or qp_phase != index or qp.model.dim != n:
+        if index not in per_phase:
+            per_phase[index] = _PhaseSplit.build(contacts[index], plan.phases[index], n_edges,
+                                                 kind, sole_ids)
+        split = per_phase[index]
+        n = split.n
+        gradient = -split.scaled.T @ (wrench[j] / weight)
+        if qp is None or qp_phase != index:
             qp = proxsuite.proxqp.dense.QP(n, 0, 0, True)
             qp.settings.eps_abs = FORCE_QP_TOLERANCE
             qp.settings.eps_rel = 0.0
             qp.settings.verbose = False
-            qp.init(hessian, gradient, None, None, None, None, None, np.zeros(n),
+            qp.init(split.hessian, gradient, None, None, None, None, None, np.zeros(n),
                     np.full(n, 1e20))
             qp_phase = index
         else:
-            qp.update(H=hessian, g=gradient)
+            qp.update(g=gradient)  # same contacts: same Hessian, warm start
             warm_starts += 1
         qp.solve()
         # warm start from here on (asked for before the first solve, ProxQP 0.8 segfaults)
@@ -391,7 +391,7 @@ def motion_dynamics(motion, humanoid, plan, acceleration=None) -> MotionDynamics
                 f"ProxQP returned no force split at t = {motion.t[j]:.3f} s ({status})."
             )
         lam = np.maximum(qp.results.x, 0.0) * weight  # [N] on unit edges
-        produced = generators @ lam
+        produced = split.generators @ lam
         force_residual[j] = float(np.linalg.norm(produced[:3] - wrench[j, :3]))
         torque_residual[j] = float(np.linalg.norm(produced[3:] - wrench[j, 3:]))
 
@@ -399,25 +399,18 @@ def motion_dynamics(motion, humanoid, plan, acceleration=None) -> MotionDynamics
         pin.framesForwardKinematics(model, data, q)
         pin.computeJointJacobians(model, data, q)
         generalized = pin.rnea(model, data, q, v, a).copy()
-        offset, column = 0, 0
-        names = []
-        for c, (contact, record) in enumerate(zip(phase_contacts, plan.phases[index]["contacts"],
-                                                  strict=True)):
-            names.append(contact.name)
-            edges = np.asarray(record.get("edges") or contact.friction_cone_edges(n_edges, kind))
-            k = len(contact.points)
-            weights = lam[column:column + k * len(edges)].reshape(k, len(edges))
-            column += k * len(edges)
-            forces = weights @ edges  # (k, 3)
-            point_positions[j, offset:offset + k] = contact.points
-            point_forces[j, offset:offset + k] = forces
-            point_contact[j, offset:offset + k] = c
-            offset += k
-            frame = sole_ids[record["foot"]]
+        forces = (lam.reshape(-1, split.n_edges)[:, :, None] * split.edges).sum(axis=1)
+        k = len(split.points)
+        point_positions[j, :k] = split.points
+        point_forces[j, :k] = forces
+        point_contact[j, :k] = split.point_contact
+        for frame, rows in split.frames:
             origin = data.oMf[frame].translation
             jacobian = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
-            spatial = np.r_[forces.sum(0), np.cross(contact.points - origin, forces).sum(0)]
-            generalized -= jacobian.T @ spatial
+            f = forces[rows]
+            torque = _cross(split.points[rows] - origin, f).sum(axis=0)
+            generalized -= jacobian.T @ np.r_[f.sum(axis=0), torque]
+        names = split.names
         contact_names.append(tuple(names))
         tau[j] = generalized[6:]
         base_residual[j] = float(np.linalg.norm(generalized[:6]))
@@ -450,12 +443,49 @@ def motion_dynamics(motion, humanoid, plan, acceleration=None) -> MotionDynamics
     )
 
 
-def _generators(contacts, record, n_edges, kind) -> np.ndarray:
-    """(6, G) generators ``[e; p × e]`` of a phase, points then edges, as the plan records them."""
-    columns = []
-    for contact, data in zip(contacts, record["contacts"], strict=True):
-        edges = np.asarray(data.get("edges") or contact.friction_cone_edges(n_edges, kind))
-        forces = np.repeat(edges[None], len(contact.points), axis=0).reshape(-1, 3)
-        positions = np.repeat(contact.points, len(edges), axis=0)
-        columns.append(np.hstack([forces, np.cross(positions, forces)]))
-    return np.vstack(columns).T
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a × b`` along the last axis (np.cross's overhead dominates on 3-vectors)."""
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
+@dataclass(frozen=True)
+class _PhaseSplit:
+    """The force-split data of one phase: generators, Hessian, points, edges, sole frames."""
+
+    generators: np.ndarray  # (6, G): [e; p × e], points then edges (eq. 1)
+    scaled: np.ndarray  # S G
+    hessian: np.ndarray  # (S G)^T S G + ρ I
+    points: np.ndarray  # (P, 3)
+    point_contact: np.ndarray  # (P,)
+    edges: np.ndarray  # (P, n_e, 3) unit edges of every point
+    n_edges: int
+    frames: tuple  # ((sole frame id, point rows), ...)
+    names: tuple
+
+    @property
+    def n(self) -> int:
+        return self.generators.shape[1]
+
+    @classmethod
+    def build(cls, contacts, record, n_edges, kind, sole_ids) -> _PhaseSplit:
+        columns, points, owner, edges, frames, start = [], [], [], [], [], 0
+        for c, (contact, data) in enumerate(zip(contacts, record["contacts"], strict=True)):
+            e = np.asarray(data.get("edges") or contact.friction_cone_edges(n_edges, kind))
+            p = contact.points
+            forces = np.repeat(e[None], len(p), axis=0).reshape(-1, 3)
+            positions = np.repeat(p, len(e), axis=0)
+            columns.append(np.hstack([forces, np.cross(positions, forces)]))
+            points.append(p)
+            owner += [c] * len(p)
+            edges.append(np.repeat(e[None], len(p), axis=0))
+            frames.append((sole_ids[data["foot"]], slice(start, start + len(p))))
+            start += len(p)
+        generators = np.vstack(columns).T
+        scale = np.ones(6)  # S: torques weighed by 1/(1 m)
+        scaled = generators * scale[:, None]
+        hessian = scaled.T @ scaled + FORCE_REGULARIZATION * np.eye(generators.shape[1])
+        return cls(generators, scaled, hessian, np.vstack(points), np.array(owner),
+                   np.concatenate(edges), int(edges[0].shape[1]), tuple(frames),
+                   tuple(c.name for c in contacts))
