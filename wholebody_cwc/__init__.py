@@ -80,6 +80,9 @@ from .solvers import QpProblem, QpSolution, get_backend
 from .walk import WalkResult, run_walk
 from .wholebody import (
     ConsistencyReport,
+    MotionDynamics,
+    SelfCollisionChecker,
+    SelfCollisionReport,
     SwingParameters,
     TrackingWeights,
     WholeBodyMotion,
@@ -111,6 +114,7 @@ __all__ = [
     "GeometryError",
     "Humanoid",
     "InvalidInputError",
+    "MotionDynamics",
     "PlanFileError",
     "PlanningError",
     "QpProblem",
@@ -119,6 +123,8 @@ __all__ = [
     "RobotFileError",
     "RobotNotFoundError",
     "Scenario",
+    "SelfCollisionChecker",
+    "SelfCollisionReport",
     "SolverError",
     "SwingParameters",
     "Terrain",
