@@ -241,8 +241,8 @@ class MotionDynamics:
         torque, velocity = self.worst_torque, self.worst_velocity
         force, moment = self.wrench_residual_max
         return (
-            f"margin min {self.margin_min:.2f} at {self.margin_min_time:.2f} s (plan "
-            f"{self.plan_margin_min:.2f}), {self.n_negative_margin} samples < 0; torque "
+            f"margin min {self.margin_min:.2f} at {self.margin_min_time:.2f} s (plan at the "
+            f"same times {self.plan_margin_min:.2f}), {self.n_negative_margin} samples < 0; torque "
             f"{torque['ratio']:.2f}x limit ({torque['joint']}, {torque['t']:.2f} s); velocity "
             f"{velocity['ratio']:.2f}x ({velocity['joint']}); wrench residual {force:.1f} N / "
             f"{moment:.1f} N m"
