@@ -57,6 +57,21 @@ def test_a_wrench_outside_its_cone_and_a_com_outside_its_region_fail(flat_walk_p
     assert "boundary" in str(info.value) or plan.boundary.get("final_com") is None
 
 
+def test_a_zmp_plan_is_consistent_but_for_eq_11(talos):
+    from conftest import TIMING
+
+    from wholebody_cwc import ContactSchedule
+    from wholebody_cwc.planning.scenarios import flat_walk_footsteps
+    from wholebody_cwc.planning.zmp_baseline import plan_zmp
+
+    schedule = ContactSchedule.from_footsteps(*flat_walk_footsteps(talos, 3, 0.2), TIMING)
+    plan = plan_zmp(schedule, talos.mass, talos.nominal_com_height, talos.name,
+                    initial_com=talos.nominal_com)
+    with pytest.raises(AssertionError, match="eq. 11 velocity residual"):
+        assert_plan_consistent(plan)  # the closed-form LIPM at the knots is not eq. 11's
+    assert_plan_consistent(plan, check_integration=False)
+
+
 def test_the_motion_follows_and_is_feasible(talos, flat_walk_plan, flat_walk_motion):
     assert_motion_follows(flat_walk_plan, flat_walk_motion, talos, com_tol=1e-3)
     assert_motion_feasible(flat_walk_motion, flat_walk_plan, talos)

@@ -53,7 +53,8 @@ def _raise(title: str, lines: list) -> None:
 
 # --------------------------------------------------------------------------- plans
 def assert_plan_consistent(plan, atol: float = 1e-6, margin_atol: float = 1e-6,
-                           region_atol: float = 1e-6, require_in_cone: bool = True) -> None:
+                           region_atol: float = 1e-6, require_in_cone: bool = True,
+                           check_integration: bool = True) -> None:
     """Assert that a centroidal plan satisfies its own equations at every knot.
 
     Checks: the three lines of eq. 11 on every interval (a residual at interval (t[k-1], t[k]]
@@ -70,6 +71,9 @@ def assert_plan_consistent(plan, atol: float = 1e-6, margin_atol: float = 1e-6,
         margin_atol: Tolerance on the margins [wrench norm].
         region_atol: Tolerance on the region constraints [m, or 1 for ellipsoids].
         require_in_cone: Also require every margin >= -margin_atol.
+        check_integration: Check eq. 11. The ZMP baseline (``planner="zmp"``) samples the
+            continuous LIPM solution at the knots, which eq. 11's discretization does not
+            reproduce (velocity residual ~1e-2 m/s at 50 ms knots): pass False for it.
 
     Raises:
         AssertionError: the first failing knot and value of every failing check.
@@ -85,7 +89,7 @@ def assert_plan_consistent(plan, atol: float = 1e-6, margin_atol: float = 1e-6,
         "eq. 11 momentum residual |k_O[k] - k_O[k-1] - k̇_O[k] dt|": (
             plan.k_O[1:] - plan.k_O[:-1] - plan.k_O_dot[1:] * dt, "kg m^2/s"),
     }
-    for what, (value, unit) in residuals.items():
+    for what, (value, unit) in residuals.items() if check_integration else ():
         norm = np.r_[0.0, np.abs(value).max(axis=1)]
         lines.append(_first(norm, atol, t, what, unit))
     margin = cwc_margins(plan, t, plan.wrench)
