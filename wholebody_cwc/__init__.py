@@ -99,6 +99,9 @@ from .solvers import QpProblem, QpSolution, get_backend  # noqa: E402
 from .walk import WalkResult, run_walk  # noqa: E402
 from .wholebody import (  # noqa: E402
     ConsistencyReport,
+    MotionDynamics,
+    SelfCollisionChecker,
+    SelfCollisionReport,
     SwingParameters,
     TrackingWeights,
     WholeBodyMotion,
@@ -132,6 +135,7 @@ __all__ = [
     "InvalidInputError",
     "MotionFileError",
     "OutputPathError",
+    "MotionDynamics",
     "PlanFileError",
     "PlanningError",
     "QpProblem",
@@ -140,6 +144,8 @@ __all__ = [
     "RobotFileError",
     "RobotNotFoundError",
     "Scenario",
+    "SelfCollisionChecker",
+    "SelfCollisionReport",
     "SolverError",
     "SwingParameters",
     "Terrain",

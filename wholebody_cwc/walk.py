@@ -47,6 +47,8 @@ class WalkResult:
         paths: Written files by kind.
         stage_times: Wall time of every stage [s].
         warnings: Low-margin warnings of the plan (one line a phase; empty when none).
+        dynamics: What the motion needs (momentum, wrench, own CWC margin, torques;
+            :class:`~wholebody_cwc.wholebody.dynamics.MotionDynamics`), or None.
     """
 
     robot: Humanoid
@@ -59,6 +61,7 @@ class WalkResult:
     paths: dict = field(default_factory=dict)
     stage_times: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)
+    dynamics: object = None
 
     def summary(self) -> str:
         """Short text: knots, solve time, margin, friction, tracking errors, stage times."""
@@ -75,6 +78,7 @@ class WalkResult:
             f"  tracking   CoM max {rep.com_error_max * 1e3:.3f} mm, stance soles max "
             f"{rep.stance_position_error_max * 1e3:.3f} mm / {rep.stance_angle_error_max:.3f} deg, "
             f"k_G RMS error {rep.momentum_error_rms:.3f} kg m^2/s",
+            *([f"  whole-body {self.dynamics.summary_line()}"] if self.dynamics else []),
             "  stages     " + ", ".join(f"{k} {v:.2f} s" for k, v in self.stage_times.items()),
         ]
         lines[3:3] = [f"  WARNING    low margin: {line}" for line in self.warnings]
@@ -415,15 +419,17 @@ def run_walk(
     motion = track_plan(humanoid, plan, progress=progress)
     report = motion.consistency_report(humanoid, plan)
     lap("tracking")
+    dynamics = motion.dynamics(humanoid, plan)
+    lap("dynamics")
 
     result = WalkResult(humanoid, ground, schedule, plan, evaluation, motion, report,
-                        warnings=warnings)
+                        warnings=warnings, dynamics=dynamics)
     if out is not None:
         with OutputFolder(out, owned=WALK_FILES, command=command) as folder:
             plan.save(folder.path("plan.json"))
             motion.save_npz(folder.path("motion.npz"))
             motion.save_csv(folder.path("motion.csv"))
-            figures = _figures(plan, folder)
+            figures = _figures(plan, folder, dynamics)
             lap("files")
             if html:
                 _export_html(humanoid, plan, ground, evaluation, motion, folder.path("walk.html"))
@@ -438,7 +444,7 @@ def run_walk(
     return result
 
 
-def _figures(plan, folder: OutputFolder) -> dict:
+def _figures(plan, folder: OutputFolder, dynamics=None) -> dict:
     """Write the walk's figures into ``folder``; returns ``{kind: name in the folder}``."""
     from .viz.plots import plot_com, plot_margins, plot_momentum
 
@@ -451,7 +457,10 @@ def _figures(plan, folder: OutputFolder) -> dict:
                 footsteps.append(np.array(contact["points"]))
     names = {"com_figure": "figures/com.png", "margin_figure": "figures/margin.png"}
     plot_com({plan.planner: plan}, folder.path(names["com_figure"]), footsteps)
-    plot_margins({plan.planner: plan}, folder.path(names["margin_figure"]))
+    plot_margins(
+        {plan.planner: plan}, folder.path(names["margin_figure"]),
+        whole_body=None if dynamics is None else {f"{plan.planner}, whole body": dynamics},
+    )
     if plan.planner == "cwc":
         names["momentum_figure"] = "figures/momentum.png"
         plot_momentum(plan, folder.path(names["momentum_figure"]))
