@@ -414,8 +414,13 @@ def _quiet_unraisable(unraisable):
     sys.__unraisablehook__(unraisable)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``wholebody-cwc`` (exit codes in the module docstring)."""
+def main(argv: list[str] | None = None, *, restore_signals: bool = True) -> int:
+    """Run ``wholebody-cwc`` with ``argv`` (exit codes in the module docstring).
+
+    ``restore_signals=False`` (the console command, :func:`console`) keeps the interrupt
+    handlers installed until the process exits: a Ctrl-C that arrives after the work was
+    committed is then recorded instead of killing the exiting interpreter (exit status -2).
+    """
     warnings.filterwarnings("ignore", category=DeprecationWarning)
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
@@ -453,12 +458,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
-        if previous_int is not None:
-            signal.signal(signal.SIGINT, previous_int)
-        sys.unraisablehook = sys.__unraisablehook__
+        if restore_signals:
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)
+            if previous_int is not None:
+                signal.signal(signal.SIGINT, previous_int)
+            sys.unraisablehook = sys.__unraisablehook__
+        elif previous_int is not None:  # the work is over: a late Ctrl-C changes nothing
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def console() -> None:
+    """The ``wholebody-cwc`` console command: :func:`main`, then exit with its code."""
+    sys.exit(main(restore_signals=False))
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    console()
