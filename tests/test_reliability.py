@@ -226,9 +226,8 @@ def test_cli_read_only_place(tmp_path):
 
 
 # ------------------------------------------------------------------------- 3. no server
-def _listening_ports() -> set[tuple[str, int]]:  # noqa: D401
-    """(address hex, port) of every listening TCP socket (IPv4 and IPv6) of this machine."""
-    found = set()
+def _listening_sockets():
+    """The /proc/net/tcp{,6} rows (split) of every listening TCP socket of this machine."""
     for table in ("/proc/net/tcp", "/proc/net/tcp6"):
         try:
             lines = Path(table).read_text().splitlines()[1:]
@@ -237,23 +236,23 @@ def _listening_ports() -> set[tuple[str, int]]:  # noqa: D401
         for line in lines:
             fields = line.split()
             if fields[3] == "0A":  # LISTEN
-                address, port = fields[1].split(":")
-                found.add((address, int(port, 16)))
+                yield fields
+
+
+def _listening_ports() -> set[tuple[str, int]]:  # noqa: D401
+    """(address hex, port) of every listening TCP socket (IPv4 and IPv6) of this machine."""
+    found = set()
+    for fields in _listening_sockets():
+        address, port = fields[1].split(":")
+        found.add((address, int(port, 16)))
     return found
 
 
 def _listening_inodes() -> dict[str, str]:
     """Socket inode -> local address (hex) of every listening TCP socket."""
     out = {}
-    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
-        try:
-            lines = Path(table).read_text().splitlines()[1:]
-        except OSError:
-            continue
-        for line in lines:
-            fields = line.split()
-            if fields[3] == "0A":
-                out[fields[9]] = fields[1]
+    for fields in _listening_sockets():
+        out[fields[9]] = fields[1]
     return out
 
 

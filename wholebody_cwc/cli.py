@@ -29,24 +29,22 @@ from .fileio import (
 from .planning.planner import REGION_KINDS, REGION_NAMES
 
 
-def _positive_int(text: str) -> int:
+def _whole_number(text: str, minimum: int, too_small: str) -> int:
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{value} must be at least 1")
+    if value < minimum:
+        raise argparse.ArgumentTypeError(too_small.format(value=value))
     return value
+
+
+def _positive_int(text: str) -> int:
+    return _whole_number(text, 1, "{value} must be at least 1")
 
 
 def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{value} is negative; a seed is a whole number >= 0")
-    return value
+    return _whole_number(text, 0, "{value} is negative; a seed is a whole number >= 0")
 
 
 def _friction(text: str) -> float:

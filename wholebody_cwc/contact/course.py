@@ -47,7 +47,6 @@ and an explicit ``position`` is an error (give one or the other).
 from __future__ import annotations
 
 import json
-import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -55,9 +54,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..exceptions import GeometryError
-from ..geometry.spatial import rpy_to_rotation
-from .footsteps import FootstepFileError, footsteps_from_dict, sole_on_surface
-from .schedule import FEET, ContactPhase, ContactSchedule, Footstep, GaitTiming
+from .footsteps import (
+    FootstepFileError,
+    file_vector,
+    footsteps_from_dict,
+    positive_number,
+    read_file,
+    rotation_of,
+    sole_on_surface,
+)
+from .schedule import ContactSchedule, Footstep, GaitTiming
 from .surface import ContactSurface
 from .terrain import BLOCK_COLOR, GROUND_COLOR, Terrain, TerrainBox, TerrainSurface
 
@@ -96,70 +102,10 @@ class Course:
 
     def schedule(self) -> ContactSchedule:
         """The contact schedule: knots every ~``timing.dt``, each step with its own durations."""
-        timing = self.timing
-        if not any(a is not None or b is not None for a, b in self.step_timing):
-            return ContactSchedule.from_footsteps(
-                self.initial_left, self.initial_right, self.footsteps, timing
-            )
-        where = {"left": self.initial_left, "right": self.initial_right}
-        t = 0.0
-        first = timing.initial_double_support if self.footsteps else timing.final_double_support
-        phases = [ContactPhase((where["left"], where["right"]), FEET, t, t + first)]
-        t += first
-        for k, step in enumerate(self.footsteps):
-            single, double = self.step_timing[k] if k < len(self.step_timing) else (None, None)
-            last = k == len(self.footsteps) - 1
-            single = timing.single_support if single is None else single
-            if double is None:
-                double = timing.final_double_support if last else timing.double_support
-            stance = "right" if step.foot == "left" else "left"
-            phases.append(ContactPhase((where[stance],), (stance,), t, t + single))
-            t += single
-            where[step.foot] = step.surface
-            phases.append(ContactPhase((where["left"], where["right"]), FEET, t, t + double))
-            t += double
-        return ContactSchedule.from_phases(phases, timing.dt)
-
-
-def _vector(value, shape, label: str) -> np.ndarray:
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise FootstepFileError(
-            f"{label} = {value!r}; expected numbers of shape {shape}."
-        ) from None
-    if array.shape != shape or not np.all(np.isfinite(array)):
-        raise FootstepFileError(
-            f"{label} = {np.asarray(value).tolist()}; expected finite numbers of shape {shape}."
+        return ContactSchedule.from_footsteps(
+            self.initial_left, self.initial_right, self.footsteps, self.timing,
+            durations=self.step_timing,
         )
-    return array
-
-
-def _positive(value, label: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise FootstepFileError(f"{label} = {value!r}; expected a number > 0.")
-    value = float(value)
-    if not np.isfinite(value) or value <= 0:
-        raise FootstepFileError(f"{label} = {value}; expected a finite number > 0.")
-    return value
-
-
-def _rotation(entry: dict, label: str) -> np.ndarray:
-    if "rpy" in entry and "rotation" in entry:
-        raise FootstepFileError(f"{label}: give either 'rpy' or 'rotation', not both.")
-    if "rpy" in entry:
-        return rpy_to_rotation(*_vector(entry["rpy"], (3,), f"{label} rpy [rad]"))
-    if "rotation" in entry:
-        rotation = _vector(entry["rotation"], (3, 3), f"{label} rotation")
-        if not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-6) or np.linalg.det(
-            rotation
-        ) < 0:
-            raise FootstepFileError(
-                f"{label} rotation = {rotation.tolist()} is not a rotation matrix; or use rpy."
-            )
-        return rotation
-    return np.eye(3)
-
 
 def _terrain(data, default_mu: float | None, source: str) -> Terrain:
     label = f"{source}: terrain"
@@ -195,20 +141,20 @@ def _terrain(data, default_mu: float | None, source: str) -> Terrain:
             if key not in entry:
                 raise FootstepFileError(f"{where}: missing {key!r}.")
         name = str(entry["name"])
-        position = _vector(entry["position"], (3,), f"{where} position [m]")
-        size = _vector(entry["size"], (2,), f"{where} size [m]")
+        position = file_vector(entry["position"], (3,), f"{where} position [m]")
+        size = file_vector(entry["size"], (2,), f"{where} size [m]")
         if np.any(size <= 0):
             raise FootstepFileError(
                 f"{where} size = {size.tolist()} m; expected length, width > 0."
             )
-        rotation = _rotation(entry, where)
-        mu = _positive(entry.get("mu", mu_default), f"{where} mu")
+        rotation = rotation_of(entry, where)
+        mu = positive_number(entry.get("mu", mu_default), f"{where} mu")
         try:
             surface = TerrainSurface(name, position, rotation, size, mu)
         except (GeometryError, ValueError) as error:
             raise FootstepFileError(f"{where}: {error}") from error
         thickness = (  # default: down to the ground under the face's centre
-            _positive(entry["thickness"], f"{where} thickness [m]")
+            positive_number(entry["thickness"], f"{where} thickness [m]")
             if "thickness" in entry
             else max(0.02, float(position[2]))
         )
@@ -216,7 +162,7 @@ def _terrain(data, default_mu: float | None, source: str) -> Terrain:
         boxes.append(TerrainBox(center, rotation, [*size, thickness], BLOCK_COLOR, name))
         surfaces.append(surface)
     if ground:
-        ground_mu = _positive(data.get("ground_mu", mu_default), f"{label} ground_mu")
+        ground_mu = positive_number(data.get("ground_mu", mu_default), f"{label} ground_mu")
         surfaces.insert(0, TerrainSurface("ground", [0.0, 0.0, 0.0], np.eye(3),
                                           [GROUND_SIZE, GROUND_SIZE], ground_mu))
         boxes.insert(0, TerrainBox([0.0, 0.0, -0.05], np.eye(3),
@@ -236,7 +182,9 @@ def _timing(data, source: str) -> GaitTiming:
             f"{source}: timing: unexpected {sorted(extra) if isinstance(extra, set) else extra!r};"
             f" expected some of {names} [s]."
         )
-    values = {key: _positive(value, f"{source}: timing.{key} [s]") for key, value in data.items()}
+    values = {
+        key: positive_number(value, f"{source}: timing.{key} [s]") for key, value in data.items()
+    }
     try:
         return GaitTiming(**values)
     except ValueError as error:
@@ -257,7 +205,7 @@ def course_from_dict(
     data = dict(data)
     default_mu = None
     if "mu" in data:
-        default_mu = _positive(data["mu"], f"{source}: mu")
+        default_mu = positive_number(data["mu"], f"{source}: mu")
     terrain = _terrain(data.pop("terrain"), default_mu, source) if "terrain" in data else None
     timing = _timing(data.pop("timing"), source) if "timing" in data else GaitTiming()
     steps = data.get("steps")
@@ -271,7 +219,7 @@ def course_from_dict(
             entry = dict(entry)
             label = f"{source}: steps[{k}]"
             durations = tuple(
-                _positive(entry.pop(key), f"{label} {key} [s]") if key in entry else None
+                positive_number(entry.pop(key), f"{label} {key} [s]") if key in entry else None
                 for key in _STEP_TIMING_KEYS
             )
             step_timing.append(durations)
@@ -306,7 +254,7 @@ def _on_surface(entry: dict, terrain: Terrain | None, robot: Humanoid, label: st
     except ValueError as error:
         raise FootstepFileError(f"{label}: {error}") from error
     xy = (
-        _vector(entry.pop("xy"), (2,), f"{label} xy [m]") if "xy" in entry
+        file_vector(entry.pop("xy"), (2,), f"{label} xy [m]") if "xy" in entry
         else surface.position[:2]
     )
     try:
@@ -340,20 +288,7 @@ def load_course(
             names the file, the entry, the value and the fix), or a sole off its face.
     """
     path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in (".toml", ".json"):
-        raise FootstepFileError(
-            f"{path}: unknown course file extension {path.suffix!r}; use .toml or .json."
-        )
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as error:
-        raise FootstepFileError(f"{path}: cannot read the course file ({error}).") from error
-    try:
-        data = tomllib.loads(text) if suffix == ".toml" else json.loads(text)
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as error:
-        kind = "TOML" if suffix == ".toml" else "JSON"
-        raise FootstepFileError(f"{path}: not valid {kind} ({error}).") from error
+    data = read_file(path, "course")
     return course_from_dict(data, robot, source=str(path), plane_tolerance=plane_tolerance,
                             angle_tolerance_deg=angle_tolerance_deg)
 

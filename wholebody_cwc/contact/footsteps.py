@@ -375,20 +375,7 @@ def load_footsteps(
             onto nothing, overhanging a face, or off its face's plane.
     """
     path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in (".toml", ".json"):
-        raise FootstepFileError(
-            f"{path}: unknown footsteps file extension {path.suffix!r}; use .toml or .json."
-        )
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as error:
-        raise FootstepFileError(f"{path}: cannot read the footsteps file ({error}).") from error
-    try:
-        data = tomllib.loads(text) if suffix == ".toml" else json.loads(text)
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as error:
-        kind = "TOML" if suffix == ".toml" else "JSON"
-        raise FootstepFileError(f"{path}: not valid {kind} ({error}).") from error
+    data = read_file(path, "footsteps")
     return footsteps_from_dict(
         data,
         robot,
@@ -448,23 +435,8 @@ def footsteps_from_dict(
             )
         if "position" not in entry:
             raise FootstepFileError(f"{label}: missing 'position' = [x, y, z] (sole origin, m).")
-        position = _vector(entry["position"], (3,), f"{label} position [m]")
-        if "rpy" in entry and "rotation" in entry:
-            raise FootstepFileError(f"{label}: give either 'rpy' or 'rotation', not both.")
-        if "rpy" in entry:
-            rotation = rpy_to_rotation(*_vector(entry["rpy"], (3,), f"{label} rpy [rad]"))
-        elif "rotation" in entry:
-            rotation = _vector(entry["rotation"], (3, 3), f"{label} rotation")
-            if (
-                not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-6)
-                or np.linalg.det(rotation) < 0
-            ):
-                raise FootstepFileError(
-                    f"{label} rotation = {rotation.tolist()} is not a rotation matrix "
-                    "(orthonormal rows, det +1); or use rpy = [roll, pitch, yaw] [rad]."
-                )
-        else:
-            rotation = np.eye(3)
+        position = file_vector(entry["position"], (3,), f"{label} position [m]")
+        rotation = rotation_of(entry, label)
         name = str(entry.get("name", name))
         mu = _mu(entry["mu"], f"{label} mu") if "mu" in entry else default_mu
         contact = ContactSurface(name, position, rotation, vertices, 1.0 if mu is None else mu)
@@ -572,15 +544,62 @@ def _to_toml(data: dict) -> str:
     return "\n".join(lines)
 
 
-def _vector(value, shape: tuple[int, ...], label: str) -> np.ndarray:
+def read_file(path: Path, what: str) -> dict:
+    """The parsed TOML (``.toml``) or JSON (``.json``) file of a ``what`` (e.g. ``"course"``).
+
+    Raises:
+        FootstepFileError: unknown extension, unreadable file or bad syntax (names the file).
+    """
+    suffix = path.suffix.lower()
+    if suffix not in (".toml", ".json"):
+        raise FootstepFileError(
+            f"{path}: unknown {what} file extension {path.suffix!r}; use .toml or .json."
+        )
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as error:
+        raise FootstepFileError(f"{path}: cannot read the {what} file ({error}).") from error
+    try:
+        return tomllib.loads(text) if suffix == ".toml" else json.loads(text)
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as error:
+        kind = "TOML" if suffix == ".toml" else "JSON"
+        raise FootstepFileError(f"{path}: not valid {kind} ({error}).") from error
+
+
+def rotation_of(entry: dict, label: str) -> np.ndarray:
+    """The rotation of a file entry: its ``rpy`` [rad] or ``rotation`` (rows), else identity."""
+    if "rpy" in entry and "rotation" in entry:
+        raise FootstepFileError(f"{label}: give either 'rpy' or 'rotation', not both.")
+    if "rpy" in entry:
+        return rpy_to_rotation(*file_vector(entry["rpy"], (3,), f"{label} rpy [rad]"))
+    if "rotation" in entry:
+        rotation = file_vector(entry["rotation"], (3, 3), f"{label} rotation")
+        if not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-6) or np.linalg.det(
+            rotation
+        ) < 0:
+            raise FootstepFileError(
+                f"{label} rotation = {rotation.tolist()} is not a rotation matrix "
+                "(orthonormal rows, det +1); or use rpy = [roll, pitch, yaw] [rad]."
+            )
+        return rotation
+    return np.eye(3)
+
+
+def file_vector(value, shape: tuple[int, ...], label: str) -> np.ndarray:
+    """``value`` as a finite array of ``shape``, or a FootstepFileError naming ``label``."""
     return finite_array(label, value, shape, FootstepFileError)
 
 
-def _mu(value, label: str) -> float:
+def positive_number(value, label: str, example: str = "") -> float:
+    """``value`` as a finite float > 0, or a FootstepFileError naming ``label`` and the value."""
     try:
-        mu = float(value)
+        number = float(value)
     except (TypeError, ValueError) as error:
         raise FootstepFileError(f"{label} = {value!r}; expected a number > 0.") from error
-    if isinstance(value, bool) or not np.isfinite(mu) or mu <= 0:
-        raise FootstepFileError(f"{label} = {value!r}; expected a finite number > 0 (e.g. 0.4).")
-    return mu
+    if isinstance(value, bool) or not np.isfinite(number) or number <= 0:
+        raise FootstepFileError(f"{label} = {value!r}; expected a finite number > 0{example}.")
+    return number
+
+
+def _mu(value, label: str) -> float:
+    return positive_number(value, label, " (e.g. 0.4)")

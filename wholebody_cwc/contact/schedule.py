@@ -213,6 +213,7 @@ class ContactSchedule:
         footsteps: Sequence[Footstep],
         timing: GaitTiming | None = None,
         allow_unusual: bool = False,
+        durations: Sequence[tuple[float | None, float | None]] | None = None,
     ) -> ContactSchedule:
         """Walk: initial double support, then single/double support for every footstep.
 
@@ -226,6 +227,8 @@ class ContactSchedule:
             footsteps: Footsteps in order; consecutive steps normally alternate feet.
             timing: Phase durations and knot spacing (defaults: :class:`GaitTiming`).
             allow_unusual: Skip the stance checks (crossing or overlapping feet, for research).
+            durations: Per footstep ``(single_support, double_support)`` [s], this step's swing
+                and the double support after it; None (the list or an entry) takes ``timing``'s.
 
         Returns:
             The schedule; with no footsteps, a single double-support phase.
@@ -254,14 +257,19 @@ class ContactSchedule:
         for k, step in enumerate(footsteps):
             if not isinstance(step, Footstep):
                 raise InvalidInputError(f"footsteps[{k}] = {step!r}; expected a Footstep.")
+            single, double = (
+                durations[k] if durations is not None and k < len(durations) else (None, None)
+            )
+            single = timing.single_support if single is None else single
             stance = "right" if step.foot == "left" else "left"
-            phases.append(ContactPhase((where[stance],), (stance,), t, t + timing.single_support))
-            t += timing.single_support
+            phases.append(ContactPhase((where[stance],), (stance,), t, t + single))
+            t += single
             where[step.foot] = step.surface
             if not allow_unusual:
                 check_stance(where["left"], where["right"], f"footsteps[{k}] ({step.foot})")
-            last = k == len(footsteps) - 1
-            duration = timing.final_double_support if last else timing.double_support
-            phases.append(ContactPhase((where["left"], where["right"]), FEET, t, t + duration))
-            t += duration
+            if double is None:
+                last = k == len(footsteps) - 1
+                double = timing.final_double_support if last else timing.double_support
+            phases.append(ContactPhase((where["left"], where["right"]), FEET, t, t + double))
+            t += double
         return cls.from_phases(phases, timing.dt)

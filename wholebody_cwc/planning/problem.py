@@ -710,19 +710,7 @@ class CwcProblem:
         if weights is None and not (self.robust and boundary is not None):
             return
         weights = self.weights
-        if not self.robust:
-            # diagonal, on r̈ only: CSC directly (one entry in each r̈ column)
-            value = 2.0 * weights.com_acceleration
-            columns = np.sort(self._rdd) if value != 0.0 else np.zeros(0, dtype=int)
-            indptr = np.zeros(self.n_variables + 1, dtype=np.int32)
-            indptr[columns + 1] = 1
-            self.P = sp.csc_matrix(
-                (np.full(len(columns), value), columns.astype(np.int32), np.cumsum(indptr)),
-                (self.n_variables, self.n_variables),
-            )
-            self.c = np.zeros(self.n_variables)
-        else:
-            self._robust_cost(weights)
+        self._cost(weights)
         self.c[self.index(EPS)] = -weights.margin
         self.c[self.index(S)] = weights.momentum
         if self.relax:
@@ -746,27 +734,33 @@ class CwcProblem:
         return float(w.com_centering * np.sum(target[:, :2] ** 2)
                      + w.com_height * np.sum(target[:, 2] ** 2))
 
-    def _robust_cost(self, weights: CwcWeights) -> None:
-        """P (diagonal) and c of the robust objective, but for the ε, s and slack entries."""
+    def _cost(self, weights: CwcWeights) -> None:
+        """P (diagonal, CSC) and c, but for the ε, s and slack entries of c.
+
+        Eq. 23's c_r̈ on r̈; the robust objective adds its CoM targets on r and the difference
+        variables' weights (module docstring).
+        """
         diagonal = np.zeros(self.n_variables)
         diagonal[self._rdd] = 2.0 * weights.com_acceleration
-        r = self.indices3(R)
-        target = self.com_targets()
-        quadratic = np.array([weights.com_centering, weights.com_centering, weights.com_height])
-        diagonal[r] = 2.0 * quadratic
-        if self._with_jerk:
-            diagonal[self.indices3(self._jerk)] = 2.0 * weights.com_jerk
-        if self._with_kd_change:
-            diagonal[self.indices3(self._kd_change)] = 2.0 * weights.momentum_rate_change
+        self.c = np.zeros(self.n_variables)
+        if self.robust:
+            r = self.indices3(R)
+            quadratic = np.array(
+                [weights.com_centering, weights.com_centering, weights.com_height]
+            )
+            diagonal[r] = 2.0 * quadratic
+            if self._with_jerk:
+                diagonal[self.indices3(self._jerk)] = 2.0 * weights.com_jerk
+            if self._with_kd_change:
+                diagonal[self.indices3(self._kd_change)] = 2.0 * weights.momentum_rate_change
+            self.c[r] = -2.0 * quadratic * self.com_targets()
+            self.c[self.index(self._z)] = -weights.worst_margin
         columns = np.flatnonzero(diagonal)
         self.P = sp.csc_matrix(
             (diagonal[columns], columns.astype(np.int32),
              np.searchsorted(columns, np.arange(self.n_variables + 1)).astype(np.int32)),
             (self.n_variables, self.n_variables),
         )
-        self.c = np.zeros(self.n_variables)
-        self.c[r] = -2.0 * quadratic * target
-        self.c[self.index(self._z)] = -weights.worst_margin
 
     def qp(self) -> QpProblem:
         """The assembled QP (shares arrays with this builder)."""
