@@ -134,3 +134,16 @@ def test_a_stance_out_of_reach_is_named_before_planning(tmp_path, talos):
     with pytest.raises(GeometryError, match=r"phase 4 .*empty kinematic CoM region.*right_sole_2"):
         CwcPlanner(course.schedule(), talos.mass, "talos",
                    nominal_com_height=talos.nominal_com_height)
+
+
+def test_per_step_durations_keep_the_stance_checks(tmp_path, talos):
+    """A course file with per-step durations still rejects crossing feet (issue 15's check)."""
+    from wholebody_cwc import GeometryError
+
+    text = STONES.read_text().replace('xy = [0.55, -0.085]', 'xy = [0.55, 0.15]')
+    path = tmp_path / "crossing.toml"
+    path.write_text(text)
+    course = load_course(path, talos)
+    assert any(d != (None, None) for d in course.step_timing)
+    with pytest.raises(GeometryError, match="footsteps\\[1\\]"):
+        course.schedule()
