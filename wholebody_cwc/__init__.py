@@ -105,6 +105,8 @@ from .wholebody import (  # noqa: E402
     SwingParameters,
     TrackingWeights,
     WholeBodyMotion,
+    momentum_consistent_plan,
+    natural_momentum,
     track_plan,
 )
 
@@ -181,6 +183,8 @@ __all__ = [
     "skew",
     "sole_rectangle_from_collision",
     "soundness_check",
+    "momentum_consistent_plan",
+    "natural_momentum",
     "track_plan",
     "wrench_transform",
 ]

@@ -43,6 +43,10 @@ def _positive_int(text: str) -> int:
     return _whole_number(text, 1, "{value} must be at least 1")
 
 
+def _passes(text: str) -> int:
+    return _whole_number(text, 0, "{value} is negative; expected a number of passes >= 0")
+
+
 def _seed(text: str) -> int:
     return _whole_number(text, 0, "{value} is negative; a seed is a whole number >= 0")
 
@@ -156,6 +160,7 @@ def _walk(args) -> int:
         margin_floor=args.margin_floor or 0.0,
         footsteps=args.footsteps,
         command=["wholebody-cwc", *args.argv],
+        momentum_passes=args.momentum_passes,
     )
     print(result.summary())
     if args.live:
@@ -299,6 +304,14 @@ def build_parser() -> argparse.ArgumentParser:
         "manifest.json only when the walk succeeded, an earlier walk's files are replaced",
     )
     walk.add_argument("--no-html", action="store_true", help="skip the Meshcat animation")
+    walk.add_argument(
+        "--momentum-passes",
+        type=_passes,
+        default=1,
+        metavar="N",
+        help="CWC re-plans about the angular momentum the body makes by itself, so the tracked "
+        "motion keeps the plan's momentum and margin (0: the plain plan; default 1)",
+    )
     walk.add_argument(
         "--live",
         action="store_true",

@@ -99,8 +99,9 @@ def assert_plan_consistent(plan, atol: float = 1e-6, margin_atol: float = 1e-6,
     if require_in_cone:
         lines.append(_first(-margin, margin_atol, t,
                             "wrench outside its contact wrench cone (eq. 4), -margin", ""))
-    lines.append(_first(plan.k_G_l1 - np.asarray(plan.s), atol, t,
-                        "|k_G|_1 above its bound s (eq. 18), |k_G|_1 - s", "kg m^2/s"))
+    lines.append(_first(plan.bounded_momentum_l1 - np.asarray(plan.s), atol, t,
+                        "|k_G - k_ref|_1 above its bound s (eq. 18), |k_G - k_ref|_1 - s",
+                        "kg m^2/s"))
     lines.append(_region_line(plan, t, region_atol))
     for name, value in (plan.boundary or {}).items():
         if value is None:

@@ -9,7 +9,7 @@ stage took.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +19,7 @@ from .exceptions import InvalidInputError
 from .fileio import OutputFolder, check_output_folder
 from .planning.planner import CwcPlanner, region_of_kind
 from .planning.problem import BoundaryConditions
+from .planning.weights import CwcWeights
 from .robot.humanoid import Humanoid
 
 TERRAINS = ("flat", "tilted", "stairs")
@@ -29,6 +30,10 @@ PLANNERS = ("cwc", "zmp")
 DEFAULT_FLAT_STEPS = 6
 #: Files a walk writes into its output folder (an earlier walk's files not written again are
 #: removed when a walk commits, e.g. ``walk.html`` after ``--no-html``).
+#: c_k of the walk's robust plans: with the momentum-consistent pass, the plan's k̇ is what the
+#: whole body can follow at the touchdowns (whole-body margin on Talos's flat walk 43 against
+#: 4.5 with c_k = 0; docs/whole_body.md).
+WALK_MOMENTUM_RATE_CHANGE = 0.1
 WALK_FILES = ("plan.json", "motion.npz", "motion.csv", "walk.html", "figures/*.png")
 
 
@@ -295,6 +300,7 @@ def run_walk(
     warn_margin: float | None = None,
     footsteps=None,
     command: list[str] | None = None,
+    momentum_passes: int = 1,
 ) -> WalkResult:
     """Plan and track a walk, and write its files.
 
@@ -319,6 +325,10 @@ def run_walk(
             JSON: terrain surfaces, footsteps, friction, per-step durations; docs/terrain.md)
             or a :class:`~wholebody_cwc.contact.course.Course`. ``terrain`` and ``steps`` are
             then not used (``steps`` must stay None).
+        momentum_passes: CWC re-plans about the momentum the body makes by itself
+            (:func:`~wholebody_cwc.momentum_consistent_plan`; 0: the plain plan, whose k_G the
+            whole body does not realize). With ``objective="robust"`` the walk's plans also
+            smooth k̇_O (``momentum_rate_change`` = :data:`WALK_MOMENTUM_RATE_CHANGE`).
         out: Output folder, or None to write nothing.
         html: Write the Meshcat animation (loads meshes, the slowest stage).
         progress: Progress bar over the tracking.
@@ -339,6 +349,7 @@ def run_walk(
     """
     from .planning.evaluation import evaluate_plan
     from .planning.zmp_baseline import plan_zmp
+    from .wholebody.natural_momentum import momentum_consistent_plan
     from .wholebody.tracker import track_plan
 
     if planner not in PLANNERS:
@@ -401,8 +412,12 @@ def run_walk(
         final_com = schedule.phases[-1].support_center + [0.0, 0.0, humanoid.nominal_com_height]
         if not cwc.regions[-1].contains(final_com, 0.0):
             final_com = None  # outside the last phase's region: left free
-        plan = cwc.plan(
-            BoundaryConditions(initial_com=initial_com, final_com=final_com), solver=solver
+        weights = CwcWeights.defaults(objective)
+        if objective == "robust" and momentum_passes:
+            weights = replace(weights, momentum_rate_change=WALK_MOMENTUM_RATE_CHANGE)
+        plan = momentum_consistent_plan(
+            cwc, humanoid, BoundaryConditions(initial_com=initial_com, final_com=final_com),
+            weights=weights, solver=solver, passes=momentum_passes,
         )
         warnings = cwc.low_margin_warnings(plan, warn_margin)
     else:

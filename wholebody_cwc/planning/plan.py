@@ -164,6 +164,8 @@ def check_plan_dict(data, source: str = "plan") -> None:
         raise PlanFileError(f"{source}: disturbance needs 'point' and 'Q_w'.")
     _number_array(source, "disturbance.point", disturbance["point"], (n, 3))
     _number_array(source, "disturbance.Q_w", disturbance["Q_w"], (6, 6))
+    if data.get("momentum_reference") is not None:
+        _number_array(source, "momentum_reference", data["momentum_reference"], (n, 3))
 
 
 def phase_records(schedule, n_edges: int = 4, pyramid: str = "inner") -> list[dict]:
@@ -256,6 +258,19 @@ class CentroidalPlan:
     def k_G_l1(self) -> np.ndarray:
         """|k_G|_1 [kg m^2/s] (N,), eq. 13."""
         return np.abs(self.k_G).sum(axis=1)
+
+    @property
+    def momentum_reference(self) -> np.ndarray:
+        """k_ref [kg m^2/s] (N, 3) that the bound s was taken about (zeros: the paper's)."""
+        value = self.extra.get("momentum_reference")
+        if value is None:
+            return np.zeros((self.n_knots, 3))
+        return np.asarray(value, dtype=float).reshape(self.n_knots, 3)
+
+    @property
+    def bounded_momentum_l1(self) -> np.ndarray:
+        """``|k_G - k_ref|_1`` [kg m^2/s] (N,): what s bounds (eq. 18 / 22 about k_ref)."""
+        return np.abs(self.k_G - self.momentum_reference).sum(axis=1)
 
     @property
     def wrench(self) -> np.ndarray:

@@ -359,7 +359,11 @@ class CwcPlanner:
         return BoundaryConditions(initial_com=np.asarray(initial_com, float))
 
     def problem(
-        self, boundary: BoundaryConditions, weights: CwcWeights, relax: bool = False
+        self,
+        boundary: BoundaryConditions,
+        weights: CwcWeights,
+        relax: bool = False,
+        momentum_reference: np.ndarray | None = None,
     ) -> CwcProblem:
         """The QP builder for this planner (cached by structure; data updated in place)."""
         if not isinstance(weights, CwcWeights):
@@ -391,6 +395,7 @@ class CwcPlanner:
             self._problems[key] = problem
         else:
             problem.update(boundary=boundary, weights=weights)
+        problem.set_momentum_reference(momentum_reference)
         return problem
 
     # ------------------------------------------------------------------ planning
@@ -401,6 +406,7 @@ class CwcPlanner:
         solver: str | QpBackend | None = None,
         relax: bool = False,
         initial_guess: np.ndarray | None = None,
+        momentum_reference: np.ndarray | None = None,
     ) -> CentroidalPlan:
         """Solve the CWC program.
 
@@ -415,6 +421,11 @@ class CwcPlanner:
                 violations are in ``plan.extra["violations"]`` (none when the problem is
                 feasible: then the plan is the plain optimum).
             initial_guess: Warm start for backends that use one.
+            momentum_reference: k_ref [kg m^2/s] (N, 3): the objective's momentum term bounds
+                ``|k_G - k_ref|_1`` instead of ``|k_G|_1`` (eq. 18 / 22 about a reference,
+                :meth:`CwcProblem.set_momentum_reference`), e.g. the momentum the whole-body
+                motion makes by itself (:func:`~wholebody_cwc.momentum_consistent_plan`);
+                None: the paper's ``|k_G|_1``. Recorded in ``plan.extra``.
 
         Returns:
             The :class:`CentroidalPlan`.
@@ -453,11 +464,13 @@ class CwcPlanner:
         if not relax:
             self._check_boundary(boundary)
         else:
-            plan = self._plain_if_feasible(boundary, weights, backend, initial_guess)
+            plan = self._plain_if_feasible(
+                boundary, weights, backend, initial_guess, momentum_reference
+            )
             if plan is not None:
                 return plan
         start = time.perf_counter()
-        problem = self.problem(boundary, weights, relax)
+        problem = self.problem(boundary, weights, relax, momentum_reference)
         build_time = time.perf_counter() - start
         qp = problem.qp()
         solution = backend.solve(qp, initial_guess)
@@ -474,7 +487,7 @@ class CwcPlanner:
             plan.extra["violations"] = [vars(v) for v in self._violations(problem, solution.x)]
         return plan
 
-    def _plain_if_feasible(self, boundary, weights, backend, initial_guess):
+    def _plain_if_feasible(self, boundary, weights, backend, initial_guess, reference=None):
         """``relax=True``: the plain problem's plan if it is feasible (no violations), else None.
 
         The relaxed problem penalizes the slacks linearly (``relax_penalty``, 1e4); such an L1
@@ -486,7 +499,7 @@ class CwcPlanner:
         that is the plain optimum, so it is tried first.
         """
         start = time.perf_counter()
-        problem = self.problem(boundary, weights, relax=False)
+        problem = self.problem(boundary, weights, False, reference)
         build_time = time.perf_counter() - start
         solution = backend.solve(problem.qp(), initial_guess)
         if not solution.found:
@@ -548,6 +561,8 @@ class CwcPlanner:
                 "integration": "eq. 11: backward Euler on rdd and k_O_dot, midpoint on rd",
                 "relaxed": problem.relax,
                 "objective": problem.objective,
+                **({"momentum_reference": problem.momentum_reference.tolist()}
+                   if problem.momentum_reference is not None else {}),
                 **({"worst_margin": float(values["worst_margin"][0]),
                     "com_target_height": float(problem.com_targets()[0, 2]
                                                - problem._support[0, 2])}

@@ -14,7 +14,10 @@ Constraints:
 * CWC margin, eq. 10, one row per facet of the knot's cone;
 * the CoM region, eq. 14;
 * the |k_G|_1 bound, eq. 18: literal (8 sign vectors x n_v vertices) or, for a box, the exact
-  reduction with 12 + 8 rows (see :meth:`CwcProblem._momentum_rows_box`);
+  reduction with 12 + 8 rows (see :meth:`CwcProblem._momentum_rows_box`); with a momentum
+  reference k_ref[i] (:meth:`CwcProblem.set_momentum_reference`, default 0) it bounds
+  ``|k_G[i] - k_ref[i]|_1`` instead: k_O is replaced by ``k_O - k_ref`` in those rows, which
+  only moves their right-hand side (eq. 18's vertex argument is unchanged);
 * the CWC criterion, eq. 4, as ``ε[i] >= margin_lower_bound`` (default 0): without it a negative
   margin (a wrench outside the cone: sliding or tipping) would be allowed;
 * boundary conditions (see :class:`BoundaryConditions`).
@@ -387,6 +390,13 @@ class CwcProblem:
         # CSR: the rows are built row-wise; backends that want CSC convert (PIQP, Clarabel)
         self.G = _stacked_csr([blk[0] for blk in blocks.values()], self.n_variables)
         self.h = np.concatenate([blk[1] for blk in blocks.values()])
+        # the bound rows' k_O coefficients, for the momentum reference (right-hand side only)
+        names = list(blocks)
+        first = sum(blocks[name][0].shape[0] for name in names[: names.index("momentum_bound")])
+        self._bound_rows = slice(first, first + blocks["momentum_bound"][0].shape[0])
+        self._bound_h = self.h[self._bound_rows].copy()
+        self._bound_k = self.G[self._bound_rows][:, self.indices3(K).ravel()].tocsr()
+        self.momentum_reference = None
         self.row_counts = {"integration": 9 * (self.n_knots - 1),
                            "boundary": row - equality.shape[0]}
         if self.robust:
@@ -716,6 +726,31 @@ class CwcProblem:
         if self.relax:
             self.c[self.index(self._eps_slack)] = self.relax_penalty
             self.c[self.index(self._region_slack)] = self.relax_penalty
+
+    def set_momentum_reference(self, reference) -> None:
+        """Bound ``|k_G - k_ref|_1`` instead of ``|k_G|_1`` (eq. 18 / 22 with k_O - k_ref).
+
+        Args:
+            reference: k_ref [kg m^2/s] (N, 3), e.g. the centroidal angular momentum that the
+                whole-body motion produces by itself
+                (:func:`~wholebody_cwc.wholebody.natural_momentum.natural_momentum`); None: 0
+                (the paper's bound).
+
+        Raises:
+            InvalidInputError: not a finite (N, 3) array.
+        """
+        if reference is None:
+            self.h[self._bound_rows] = self._bound_h
+            self.momentum_reference = None
+            return
+        value = np.asarray(reference, dtype=float)
+        if value.shape != (self.n_knots, 3) or not np.all(np.isfinite(value)):
+            raise InvalidInputError(
+                f"momentum reference has shape {value.shape}; expected ({self.n_knots}, 3) "
+                "finite values [kg m^2/s], one k_G a knot (or None)."
+            )
+        self.h[self._bound_rows] = self._bound_h + self._bound_k @ value.ravel()
+        self.momentum_reference = value.copy()
 
     def com_targets(self) -> np.ndarray:
         """The robust objective's CoM target per knot [m] (N, 3): ``c[i] + (0, 0, h)``."""

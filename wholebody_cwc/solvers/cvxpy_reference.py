@@ -84,6 +84,10 @@ def build_reference(plan: dict):
     force = m * rdd - np.tile(weight, (n, 1))
     torque = kd + r @ cross_weight.T  # (m g) × r = -(r × m g)
     regions = plan["com_region"]["per_phase"]
+    # the momentum term bounds |k_G - k_ref|_1 (k_ref in the plan file, default 0): eq. 18 / 22
+    # with k_O - k_ref in place of k_O
+    reference = plan.get("momentum_reference")
+    k_bound = k if reference is None else k - np.asarray(reference, float)
     for index, data in enumerate(plan["phases"]):
         knots = np.flatnonzero(phase == index)
         if len(knots) == 0:
@@ -117,7 +121,7 @@ def build_reference(plan: dict):
                 )
                 lhs = (
                     s[knots]
-                    - k[knots] @ alpha
+                    - k_bound[knots] @ alpha
                     - m
                     * (
                         cp.hstack(
@@ -148,7 +152,7 @@ def build_reference(plan: dict):
         cons.append(r[knots] @ a.T <= np.tile(b, (len(knots), 1)))
         for vertex in np.array(region["vertices"]):
             # α.(k - m v × rd) = k.α - m rd.(α × v)
-            bound = k[knots] @ SIGNS.T - m * rd[knots] @ np.cross(SIGNS, vertex).T
+            bound = k_bound[knots] @ SIGNS.T - m * rd[knots] @ np.cross(SIGNS, vertex).T
             cons.append(bound <= cp.reshape(s[knots], (len(knots), 1), order="C"))
     w = plan["weights"]
     cost = (

@@ -8,6 +8,7 @@ from .consistency import ConsistencyReport
 from .dynamics import MotionDynamics
 from .foot_schedule import FootSchedule, foot_schedule
 from .motion import WholeBodyMotion
+from .natural_momentum import momentum_consistent_plan, natural_momentum
 from .tracker import SwingParameters, TrackingWeights, track_plan
 
 __all__ = [
@@ -20,5 +21,7 @@ __all__ = [
     "TrackingWeights",
     "WholeBodyMotion",
     "foot_schedule",
+    "momentum_consistent_plan",
+    "natural_momentum",
     "track_plan",
 ]

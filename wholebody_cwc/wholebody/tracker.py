@@ -77,7 +77,7 @@ class TrackingWeights:
 
     posture: float = 10.0
     arm_posture: float = 10.0
-    trunk_orientation: float = 100.0
+    trunk_orientation: float = 1000.0
     momentum: float = 5e4
     swing_foot: float = 1e5
     regularization: float = 1e-3
