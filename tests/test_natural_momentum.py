@@ -23,7 +23,7 @@ from wholebody_cwc import (
 from wholebody_cwc.planning.planner import CwcPlanner
 from wholebody_cwc.solvers.cvxpy_reference import solve_reference
 from wholebody_cwc.testing import assert_plan_consistent
-from wholebody_cwc.walk import WALK_MOMENTUM_RATE_CHANGE, walk_schedule
+from wholebody_cwc.walk import WALK_MOMENTUM_RATE_CHANGE, WALK_MOMENTUM_WEIGHT, walk_schedule
 
 SIGNS = np.array([[a, b, c] for a in (1, -1) for b in (1, -1) for c in (1, -1)], float)
 
@@ -77,10 +77,41 @@ def test_the_reference_is_data_only_and_resets(walk, reference):
     np.testing.assert_array_equal(again.momentum_reference, np.zeros((again.n_knots, 3)))
 
 
-def test_cvxpy_on_the_plan_file_uses_the_reference(walk, reference, tmp_path):
+def test_the_linearized_bound_is_tight_and_first_order(walk, reference):
+    """s = |k_O - k_ref - m (r̄ × ṙ + r × ṙ̄ - r̄ × ṙ̄)|_1 exactly, and close to the true k_G."""
+    planner, boundary = walk
+    plain = planner.plan(boundary)
+    plan = planner.plan(boundary, momentum_reference=reference,
+                        momentum_linearization=(plain.r, plain.rd))
+    assert plan.extra["momentum_bound"] == "linearized"
+    r_bar, rd_bar = plan.momentum_linearization
+    np.testing.assert_array_equal(r_bar, plain.r)
+    linear = plan.k_O - plan.mass * (np.cross(plain.r, plan.rd) + np.cross(plan.r, plain.rd)
+                                     - np.cross(plain.r, plain.rd))
+    np.testing.assert_allclose(plan.s, np.abs(linear - reference).sum(axis=1), atol=1e-6)
+    # the linearization error is exactly the second-order term m (r - r̄) × (ṙ - ṙ̄), so s
+    # bounds the true deviation up to it (triangle inequality)
+    error = plan.mass * np.cross(plan.r - plain.r, plan.rd - plain.rd)
+    np.testing.assert_allclose(plan.k_G, linear - error, atol=1e-9)
+    true = np.abs(plan.k_G - reference).sum(axis=1)
+    assert np.all(true <= plan.s + np.abs(error).sum(axis=1) + 1e-6)
+    # the vertex bound over the region is much looser (the reason for the linearization)
+    vertex = planner.plan(boundary, momentum_reference=reference)
+    assert np.mean(vertex.s - vertex.bounded_momentum_l1) > 10 * np.mean(
+        plan.s - np.abs(plan.k_G - reference).sum(axis=1)).clip(min=1e-3)
+    with pytest.raises(InvalidInputError, match="momentum_linearization must be"):
+        planner.plan(boundary, momentum_linearization=(plain.r, plain.rd[:3]))
+
+
+@pytest.mark.parametrize("linearized", [False, True])
+def test_cvxpy_on_the_plan_file_uses_the_reference(walk, reference, tmp_path, linearized):
     pytest.importorskip("cvxpy")
     planner, boundary = walk
-    plan = planner.plan(boundary, momentum_reference=reference)
+    about = None
+    if linearized:
+        plain = planner.plan(boundary)
+        about = (plain.r, plain.rd)
+    plan = planner.plan(boundary, momentum_reference=reference, momentum_linearization=about)
     path = plan.save(tmp_path / "plan.json")
     data = json.loads(path.read_text())
     assert np.array(data["momentum_reference"]).shape == (plan.n_knots, 3)
@@ -119,7 +150,8 @@ def test_the_consistent_plan_is_followed_better(talos, walk):
     body can make.
     """
     planner, boundary = walk
-    weights = replace(CwcWeights.defaults("robust"), momentum_rate_change=WALK_MOMENTUM_RATE_CHANGE)
+    weights = replace(CwcWeights.defaults("robust"), momentum_rate_change=WALK_MOMENTUM_RATE_CHANGE,
+                      momentum=WALK_MOMENTUM_WEIGHT)
     results = {}
     for passes in (0, 1):
         plan = momentum_consistent_plan(planner, talos, boundary, weights, passes=passes)
@@ -128,10 +160,11 @@ def test_the_consistent_plan_is_followed_better(talos, walk):
         dynamics = motion.dynamics(talos, plan)
         planned = plan.at(dynamics.t)["k_G"]
         error = np.sqrt(((dynamics.momentum[:, 3:] - planned) ** 2).sum(axis=1).mean())
-        results[passes] = error, dynamics.margin_min, plan.margin.min()
+        size = np.sqrt((planned**2).sum(axis=1).mean())
+        results[passes] = error / size, dynamics.margin_min, plan.margin.min()
     (error0, wb0, _), (error1, wb1, plan1) = results[0], results[1]
-    assert error1 < 0.6 * error0  # measured: 0.40 of it on the 6-step walk, 0.5 here
-    assert wb1 > 0.9 * wb0 and wb1 > 0.5 * plan1
+    assert error1 < 0.6 * error0  # measured 0.45 against 0.99 (the 6-step walks: docs)
+    assert wb1 > wb0 and wb1 > 0.8 * plan1
 
 
 def test_bad_references_and_passes_are_named(walk, talos):

@@ -34,6 +34,9 @@ DEFAULT_FLAT_STEPS = 6
 #: whole body can follow at the touchdowns (whole-body margin on Talos's flat walk 43 against
 #: 4.5 with c_k = 0; docs/whole_body.md).
 WALK_MOMENTUM_RATE_CHANGE = 0.1
+#: c_s of the walk's robust plans: with the momentum-consistent pass it holds the plan's k_G to
+#: the momentum the body makes by itself (docs/whole_body.md).
+WALK_MOMENTUM_WEIGHT = 30.0
 WALK_FILES = ("plan.json", "motion.npz", "motion.csv", "walk.html", "figures/*.png")
 
 
@@ -328,7 +331,9 @@ def run_walk(
         momentum_passes: CWC re-plans about the momentum the body makes by itself
             (:func:`~wholebody_cwc.momentum_consistent_plan`; 0: the plain plan, whose k_G the
             whole body does not realize). With ``objective="robust"`` the walk's plans also
-            smooth k̇_O (``momentum_rate_change`` = :data:`WALK_MOMENTUM_RATE_CHANGE`).
+            smooth k̇_G (``momentum_rate_change`` = :data:`WALK_MOMENTUM_RATE_CHANGE`) and the
+            re-plans weigh the momentum term more (``momentum`` =
+            :data:`WALK_MOMENTUM_WEIGHT`), keeping the first plan's smallest margin as a floor.
         out: Output folder, or None to write nothing.
         html: Write the Meshcat animation (loads meshes, the slowest stage).
         progress: Progress bar over the tracking.
@@ -412,12 +417,14 @@ def run_walk(
         final_com = schedule.phases[-1].support_center + [0.0, 0.0, humanoid.nominal_com_height]
         if not cwc.regions[-1].contains(final_com, 0.0):
             final_com = None  # outside the last phase's region: left free
-        weights = CwcWeights.defaults(objective)
+        weights = replan_weights = CwcWeights.defaults(objective)
         if objective == "robust" and momentum_passes:
             weights = replace(weights, momentum_rate_change=WALK_MOMENTUM_RATE_CHANGE)
+            replan_weights = replace(weights, momentum=WALK_MOMENTUM_WEIGHT)
         plan = momentum_consistent_plan(
             cwc, humanoid, BoundaryConditions(initial_com=initial_com, final_com=final_com),
             weights=weights, solver=solver, passes=momentum_passes,
+            replan_weights=replan_weights,
         )
         warnings = cwc.low_margin_warnings(plan, warn_margin)
     else:

@@ -166,6 +166,14 @@ def check_plan_dict(data, source: str = "plan") -> None:
     _number_array(source, "disturbance.Q_w", disturbance["Q_w"], (6, 6))
     if data.get("momentum_reference") is not None:
         _number_array(source, "momentum_reference", data["momentum_reference"], (n, 3))
+    linearization = data.get("momentum_linearization")
+    if linearization is not None:
+        if not isinstance(linearization, dict) or set(linearization) != {"r", "rd"}:
+            raise PlanFileError(
+                f"{source}: momentum_linearization must be {{'r': [...], 'rd': [...]}}."
+            )
+        for key in ("r", "rd"):
+            _number_array(source, f"momentum_linearization.{key}", linearization[key], (n, 3))
 
 
 def phase_records(schedule, n_edges: int = 4, pyramid: str = "inner") -> list[dict]:
@@ -268,9 +276,27 @@ class CentroidalPlan:
         return np.asarray(value, dtype=float).reshape(self.n_knots, 3)
 
     @property
+    def momentum_linearization(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(r̄, ṙ̄)`` [m, m/s] (N, 3) at which s bounds a linearized k_G, or None (eq. 18)."""
+        value = self.extra.get("momentum_linearization")
+        if value is None:
+            return None
+        return (np.asarray(value["r"], dtype=float).reshape(self.n_knots, 3),
+                np.asarray(value["rd"], dtype=float).reshape(self.n_knots, 3))
+
+    @property
     def bounded_momentum_l1(self) -> np.ndarray:
-        """``|k_G - k_ref|_1`` [kg m^2/s] (N,): what s bounds (eq. 18 / 22 about k_ref)."""
-        return np.abs(self.k_G - self.momentum_reference).sum(axis=1)
+        """What s bounds [kg m^2/s] (N,): ``|k_G - k_ref|_1`` (eq. 18 / 22 about k_ref).
+
+        With a momentum linearization ``(r̄, ṙ̄)`` k_G is the linearized
+        ``k_O - m (r̄ × ṙ + r × ṙ̄ - r̄ × ṙ̄)`` (CwcProblem._momentum_rows_linearized).
+        """
+        k_g = self.k_G
+        if self.momentum_linearization is not None:
+            r_bar, rd_bar = self.momentum_linearization
+            k_g = self.k_O - self.mass * (np.cross(r_bar, self.rd) + np.cross(self.r, rd_bar)
+                                          - np.cross(r_bar, rd_bar))
+        return np.abs(k_g - self.momentum_reference).sum(axis=1)
 
     @property
     def wrench(self) -> np.ndarray:

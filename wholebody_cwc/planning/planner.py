@@ -364,15 +364,21 @@ class CwcPlanner:
         weights: CwcWeights,
         relax: bool = False,
         momentum_reference: np.ndarray | None = None,
+        momentum_linearization: tuple[np.ndarray, np.ndarray] | None = None,
+        margin_floor: float | None = None,
     ) -> CwcProblem:
-        """The QP builder for this planner (cached by structure; data updated in place)."""
+        """The QP builder for this planner (cached by structure; data updated in place).
+
+        A problem with a ``momentum_linearization`` is built anew (its rows' values are data).
+        """
         if not isinstance(weights, CwcWeights):
             raise InvalidInputError(
                 f"weights = {weights!r}; expected a CwcWeights (e.g. CwcWeights(margin=2))."
             )
         key = (relax, tuple(sorted(name for name, _, _ in boundary.pinned())),
                weights.com_jerk > 0, weights.momentum_rate_change > 0)
-        problem = self._problems.get(key)
+        linearized = momentum_linearization is not None
+        problem = None if linearized else self._problems.get(key)
         if problem is None:
             start = time.perf_counter()
             problem = CwcProblem(
@@ -390,12 +396,18 @@ class CwcPlanner:
                 relax,
                 objective=self.objective,
                 nominal_com_height=self.nominal_com_height,
+                momentum_linearization=momentum_linearization,
             )
             self.build_time_s = time.perf_counter() - start
-            self._problems[key] = problem
+            if not linearized:
+                self._problems[key] = problem
         else:
             problem.update(boundary=boundary, weights=weights)
         problem.set_momentum_reference(momentum_reference)
+        problem.set_margin_floor(
+            self.margin_lower_bound if margin_floor is None
+            else max(self.margin_lower_bound, float(margin_floor))
+        )
         return problem
 
     # ------------------------------------------------------------------ planning
@@ -407,6 +419,8 @@ class CwcPlanner:
         relax: bool = False,
         initial_guess: np.ndarray | None = None,
         momentum_reference: np.ndarray | None = None,
+        momentum_linearization: tuple[np.ndarray, np.ndarray] | None = None,
+        margin_floor: float | None = None,
     ) -> CentroidalPlan:
         """Solve the CWC program.
 
@@ -426,6 +440,15 @@ class CwcPlanner:
                 :meth:`CwcProblem.set_momentum_reference`), e.g. the momentum the whole-body
                 motion makes by itself (:func:`~wholebody_cwc.momentum_consistent_plan`);
                 None: the paper's ``|k_G|_1``. Recorded in ``plan.extra``.
+            momentum_linearization: ``(r̄, ṙ̄)`` [m, m/s] (N, 3) each, e.g. a previous plan's
+                ``(r, rd)``: s then bounds ``|k_G - k_ref|_1`` with k_G linearized there
+                (:meth:`CwcProblem._momentum_rows_linearized`: tight, but first order) instead
+                of eq. 18's vertex bound over the CoM region (polytopes only). Recorded in
+                ``plan.extra``.
+            margin_floor: For this solve, every knot's margin must reach
+                ``max(margin_lower_bound, margin_floor)`` (None: ``margin_lower_bound``); e.g.
+                the smallest margin of a plan that is feasible here, so a re-plan cannot lose
+                worst-case margin (:func:`~wholebody_cwc.momentum_consistent_plan`).
 
         Returns:
             The :class:`CentroidalPlan`.
@@ -465,12 +488,14 @@ class CwcPlanner:
             self._check_boundary(boundary)
         else:
             plan = self._plain_if_feasible(
-                boundary, weights, backend, initial_guess, momentum_reference
+                boundary, weights, backend, initial_guess, momentum_reference,
+                momentum_linearization, margin_floor,
             )
             if plan is not None:
                 return plan
         start = time.perf_counter()
-        problem = self.problem(boundary, weights, relax, momentum_reference)
+        problem = self.problem(boundary, weights, relax, momentum_reference,
+                               momentum_linearization, margin_floor)
         build_time = time.perf_counter() - start
         qp = problem.qp()
         solution = backend.solve(qp, initial_guess)
@@ -487,7 +512,8 @@ class CwcPlanner:
             plan.extra["violations"] = [vars(v) for v in self._violations(problem, solution.x)]
         return plan
 
-    def _plain_if_feasible(self, boundary, weights, backend, initial_guess, reference=None):
+    def _plain_if_feasible(self, boundary, weights, backend, initial_guess, reference=None,
+                           linearization=None, floor=None):
         """``relax=True``: the plain problem's plan if it is feasible (no violations), else None.
 
         The relaxed problem penalizes the slacks linearly (``relax_penalty``, 1e4); such an L1
@@ -499,7 +525,7 @@ class CwcPlanner:
         that is the plain optimum, so it is tried first.
         """
         start = time.perf_counter()
-        problem = self.problem(boundary, weights, False, reference)
+        problem = self.problem(boundary, weights, False, reference, linearization, floor)
         build_time = time.perf_counter() - start
         solution = backend.solve(problem.qp(), initial_guess)
         if not solution.found:
@@ -556,7 +582,11 @@ class CwcPlanner:
                 "margin_lower_bound": self.margin_lower_bound,
                 "momentum_bound": "eq. 22 (second-order cones)"
                 if problem.ellipsoid
+                else "linearized" if problem.linearization is not None
                 else ("box-reduced" if problem.reduced else "vertices"),
+                **({"momentum_linearization": {"r": problem.linearization[0].tolist(),
+                                               "rd": problem.linearization[1].tolist()}}
+                   if problem.linearization is not None else {}),
                 "friction_pyramid": {"n_edges": self.n_edges, "kind": self.pyramid},
                 "integration": "eq. 11: backward Euler on rdd and k_O_dot, midpoint on rd",
                 "relaxed": problem.relax,

@@ -32,8 +32,10 @@ the knot-structured backend keeps its linear cost):
   ε_min without a dense column; the cost ``-c_min z[i]`` at every knot is ``-c_min N ε_min``;
 * ``j[i]`` [m/s^2] = ``r̈[i] - r̈[i-1]`` (3 equalities an interval; ``j[0] = 0`` at the
   optimum), penalized by ``c_j |j|²``: the difference of consecutive knots without cost terms
-  between knots; likewise ``j_k[i]`` [N m] = ``k̇_O[i] - k̇_O[i-1]`` with ``c_k |j_k|²``, only
-  when ``c_k > 0`` (0 by default: 3 more link variables for knot-ipm, and no measured need);
+  between knots; likewise ``j_k[i]`` [N m] = ``g[i] - g[i-1]``, ``g = k̇_O - m r̄ × r̈`` (k̇_G
+  linearized at the CoM targets r̄), with ``c_k |j_k|²``, only
+  when ``c_k > 0`` (0 by default: 3 more link variables for knot-ipm; `walk` uses 0.1 so that
+  the whole body can follow the plan's k̇ at the touchdowns, docs/whole_body.md);
 * the CoM's distance to the centre of the stance soles (x, y) and to the nominal height above
   them: diagonal ``c_c``, ``c_h`` on r plus a linear term (constants dropped from the objective).
 """
@@ -248,6 +250,7 @@ class CwcProblem:
         relax_penalty: float = 1e4,
         objective: str = "robust",
         nominal_com_height: float | None = None,
+        momentum_linearization: tuple[np.ndarray, np.ndarray] | None = None,
     ):
         """Assemble the sparse matrices (see the class docstring for the arguments)."""
         n = schedule.n_knots
@@ -289,6 +292,23 @@ class CwcProblem:
         if momentum_bound == "box" and not all_boxes:  # ellipsoids: eq. 22, always
             raise InvalidInputError("momentum_bound='box' needs axis-aligned box CoM regions.")
         self.reduced = all_boxes if momentum_bound == "auto" else momentum_bound == "box"
+        self.linearization = None
+        if momentum_linearization is not None:
+            if self.ellipsoid:
+                raise InvalidInputError(
+                    "momentum_linearization needs polytope CoM regions (the ellipsoid bound, "
+                    "eq. 22, has its own auxiliaries); use a polytope region."
+                )
+            about = [np.asarray(x, dtype=float) for x in momentum_linearization]
+            if len(about) != 2 or any(
+                x.shape != (n, 3) or not np.all(np.isfinite(x)) for x in about
+            ):
+                raise InvalidInputError(
+                    "momentum_linearization must be (r̄, ṙ̄), two finite (N, 3) arrays [m, m/s] "
+                    f"with N = {n} knots (e.g. a previous plan's r and rd)."
+                )
+            self.linearization = (about[0].copy(), about[1].copy())
+            self.reduced = False
         self.schedule = schedule
         self.mass = float(mass)
         self.gravity = np.asarray(gravity, float)
@@ -323,7 +343,7 @@ class CwcProblem:
         self.block = offset + (2 if relax else 0)
         self.n_knots = n
         self.n_variables = n * self.block
-        self._build_structure({name for name, _, _ in boundary.pinned()})
+        self._build_structure({name for name, _, _ in boundary.pinned()}, boundary)
         self.update(boundary=boundary, weights=weights)
 
     # ------------------------------------------------------------------ indices
@@ -347,11 +367,12 @@ class CwcProblem:
         return self.n_variables - self.n_paper_variables
 
     # ------------------------------------------------------------------ assembly
-    def _build_structure(self, pinned: set[str]) -> None:
+    def _build_structure(self, pinned: set[str], boundary: BoundaryConditions) -> None:
         """Assemble A, b, G, h (the boundary rows of the ``pinned`` quantities only)."""
         equality = self._integration_rows()
         if self.robust:
-            equality = _stacked_csr([equality, self._robust_link_rows()], self.n_variables)
+            equality = _stacked_csr([equality, self._robust_link_rows(boundary)],
+                                    self.n_variables)
         # boundary rows (one entry each; values filled by update()), then A in CSC
         self._boundary_slices = []
         row = equality.shape[0]
@@ -380,9 +401,12 @@ class CwcProblem:
         else:
             self.soc = None
             blocks["com_region"] = self._region_rows()
-            blocks["momentum_bound"] = (
-                self._momentum_rows_box() if self.reduced else self._momentum_rows_vertices()
-            )
+            if self.linearization is not None:
+                blocks["momentum_bound"] = self._momentum_rows_linearized()
+            elif self.reduced:
+                blocks["momentum_bound"] = self._momentum_rows_box()
+            else:
+                blocks["momentum_bound"] = self._momentum_rows_vertices()
         if self.relax:
             blocks["margin_floor"] = self._margin_floor_rows()
         if self.robust:
@@ -397,6 +421,9 @@ class CwcProblem:
         self._bound_h = self.h[self._bound_rows].copy()
         self._bound_k = self.G[self._bound_rows][:, self.indices3(K).ravel()].tocsr()
         self.momentum_reference = None
+        if self.relax:
+            first = sum(blocks[name][0].shape[0] for name in names[: names.index("margin_floor")])
+            self._floor_rows = slice(first, first + blocks["margin_floor"][0].shape[0])
         self.row_counts = {"integration": 9 * (self.n_knots - 1),
                            "boundary": row - equality.shape[0]}
         if self.robust:
@@ -416,23 +443,51 @@ class CwcProblem:
         phase = self.schedule.phase_of_knot
         self._support = np.array([p.support_center for p in self.schedule.phases])[phase]
 
-    def _robust_link_rows(self) -> sp.csr_matrix:
+    def centroidal_rate_points(self, boundary: BoundaryConditions | None = None) -> np.ndarray:
+        """r̄[i] [m] (N, 3): the CoM about which ``j_k`` linearizes k̇_G (the CoM targets).
+
+        The centre of knot i's stance soles raised by the nominal CoM height (or, without one,
+        by the initial CoM's height above the first soles), fixed when the QP is built.
+        """
+        boundary = boundary if boundary is not None else self.boundary
+        support = np.array([p.support_center for p in self.schedule.phases])
+        support = support[self.schedule.phase_of_knot]
+        h = self.nominal_com_height
+        if h is None:
+            h = float(boundary.initial_com[2] - support[0, 2])
+        return support + np.array([0.0, 0.0, h])
+
+    def _robust_link_rows(self, boundary: BoundaryConditions) -> sp.csr_matrix:
         """Robust objective: 7 equality rows an interval (all = 0; CSR, fixed pattern).
 
-        ``z[i+1] - z[i] = 0``, ``j[i+1] - r̈[i+1] + r̈[i] = 0``, ``j_k[i+1] - k̇_O[i+1] + k̇_O[i] = 0``.
+        ``z[i+1] - z[i] = 0``, ``j[i+1] - r̈[i+1] + r̈[i] = 0`` and
+        ``j_k[i+1] - g[i+1] + g[i] = 0`` with ``g[i] = k̇_O[i] - m r̄[i] × r̈[i]``, the rate of
+        the centroidal angular momentum ``k̇_G = k̇_O - m r × r̈`` linearized at the CoM targets
+        r̄ (:meth:`centroidal_rate_points`): penalizing the change of k̇_O itself would ask
+        k̇_G to cancel ``m r × r̈`` at every start and switch (a 3 kg m²/s pitch swing in the
+        first 0.1 s of Talos's walk).
         """
         n, nxt = self.n_knots, self.block
         offsets = [[nxt + self._z, self._z]]
-        values = [[1.0, -1.0]]
-        pairs = ([(self._jerk, RDD)] if self._with_jerk else []) + (
-            [(self._kd_change, KD)] if self._with_kd_change else [])
-        for first, of in pairs:
+        values = [np.tile([1.0, -1.0], (n - 1, 1))]
+        if self._with_jerk:
             for axis in range(3):
-                offsets.append([nxt + first + axis, nxt + of + axis, of + axis])
-                values.append([1.0, -1.0, 1.0])
+                offsets.append([nxt + self._jerk + axis, nxt + RDD + axis, RDD + axis])
+                values.append(np.tile([1.0, -1.0, 1.0], (n - 1, 1)))
+        if self._with_kd_change:
+            m_skew = self.mass * np.array([skew(p) for p in self.centroidal_rate_points(boundary)])
+            for axis in range(3):
+                others = [b for b in range(3) if b != axis]
+                offsets.append([nxt + self._kd_change + axis, nxt + KD + axis, KD + axis]
+                               + [nxt + RDD + b for b in others] + [RDD + b for b in others])
+                ones = np.ones(n - 1)
+                values.append(np.column_stack(
+                    [ones, -ones, ones]
+                    + [m_skew[1:, axis, b] for b in others]
+                    + [-m_skew[:-1, axis, b] for b in others]))
         widths = [len(o) for o in offsets]
         columns = np.concatenate(offsets)[None, :] + self.block * np.arange(n - 1)[:, None]
-        data = np.tile(np.concatenate(values), n - 1)
+        data = np.concatenate(values, axis=1).ravel()
         indptr = np.concatenate([[0], np.cumsum(np.tile(widths, n - 1))])
         return sp.csr_matrix(
             (data, columns.ravel().astype(np.int32), indptr.astype(np.int32)),
@@ -631,6 +686,31 @@ class CwcProblem:
         return _tiled_csr(self.schedule.phase_of_knot, counts, values, offsets, self.block,
                           self.n_variables, np.zeros(len(alpha)))
 
+    def _momentum_rows_linearized(self):
+        """s bounds ``|k_G - k_ref|_1`` with k_G linearized at ``(r̄, ṙ̄)`` (8 rows a knot).
+
+        ``k_G = k_O - m r × ṙ ≈ k_O - m (r̄ × ṙ + r × ṙ̄ - r̄ × ṙ̄)`` (first order at the
+        previous plan's CoM and velocity, error ``m (r - r̄) × (ṙ - ṙ̄)``), so for every α::
+
+            α.k_O - m (α × r̄).ṙ - m (ṙ̄ × α).r - s <= α.k_ref - m α.(r̄ × ṙ̄)
+
+        Unlike eq. 18 this is not an upper bound over the whole CoM region, but it is tight: the
+        vertex bound exceeds |k_G - k_ref|_1 by up to ``m |r - v| |ṙ|`` (3-4 kg m²/s on a walk's
+        region), too loose to hold k_G to a reference.
+        """
+        n = self.n_knots
+        r_bar, rd_bar = self.linearization
+        alpha = np.tile(SIGNS, (n, 1))  # (8 N, 3), knot-major
+        r_rows = np.repeat(r_bar, len(SIGNS), axis=0)
+        rd_rows = np.repeat(rd_bar, len(SIGNS), axis=0)
+        # α.(r̄ × ṙ) = ṙ.(α × r̄) and α.(r × ṙ̄) = r.(ṙ̄ × α)
+        values = np.hstack([alpha, -self.mass * np.cross(alpha, r_rows),
+                            -self.mass * np.cross(rd_rows, alpha), -np.ones((len(alpha), 1))])
+        offsets = np.concatenate([K + np.arange(3), RD + np.arange(3), R + np.arange(3), [S]])
+        rhs = -self.mass * np.einsum("ij,ij->i", alpha, np.cross(r_rows, rd_rows))
+        return _tiled_csr(np.arange(n), np.full(n, len(SIGNS)), values, offsets, self.block,
+                          self.n_variables, rhs)
+
     def _momentum_rows_box(self):
         """Eq. 18 reduced exactly for an axis-aligned box (centre c, half sizes h).
 
@@ -726,6 +806,19 @@ class CwcProblem:
         if self.relax:
             self.c[self.index(self._eps_slack)] = self.relax_penalty
             self.c[self.index(self._region_slack)] = self.relax_penalty
+
+    def set_margin_floor(self, floor: float) -> None:
+        """Every knot's margin must reach ``floor`` [wrench norm] (eq. 4 when 0): data only.
+
+        Raises:
+            InvalidInputError: a floor that is not finite.
+        """
+        if isinstance(floor, bool) or not np.isfinite(floor):
+            raise InvalidInputError(f"margin floor = {floor!r}; expected a finite margin.")
+        if self.relax:
+            self.h[self._floor_rows] = -float(floor)
+        else:
+            self.x_lb[self.index(EPS)] = float(floor)
 
     def set_momentum_reference(self, reference) -> None:
         """Bound ``|k_G - k_ref|_1`` instead of ``|k_G|_1`` (eq. 18 / 22 with k_O - k_ref).

@@ -28,7 +28,7 @@ class CwcWeights:
 
         - c_min N ε_min
         + Σ_i  c_c |r_xy[i] - c_xy[i]|² + c_h (r_z[i] - c_z[i] - h)²
-        + Σ_i  c_j |r̈[i] - r̈[i-1]|² + c_k |k̇_O[i] - k̇_O[i-1]|²
+        + Σ_i  c_j |r̈[i] - r̈[i-1]|² + c_k |g[i] - g[i-1]|²,  g = k̇_O - m r̄ × r̈
 
     with c[i] the centre of the stance soles of knot i's phase, h the nominal CoM height above
     them and N the number of knots (so c_min = 1 values the smallest margin as much as all
@@ -50,7 +50,9 @@ class CwcWeights:
         com_centering: c_c [1/m^2] (>= 0): CoM (x, y) toward the centre of the stance soles.
         com_height: c_h [1/m^2] (>= 0): CoM height toward the nominal height above the soles.
         com_jerk: c_j [s^4/m^2] (>= 0): change of r̈ from one knot to the next.
-        momentum_rate_change: c_k [1/(N m)^2] (>= 0): change of k̇_O from knot to knot; 0 by
+        momentum_rate_change: c_k [1/(N m)^2] (>= 0): change from knot to knot of the
+            centroidal momentum rate k̇_G = k̇_O - m r × r̈ linearized at the CoM targets r̄
+            (``g`` above; :meth:`CwcProblem.centroidal_rate_points`); 0 by
             default (with c_j on r̈ the starts and switches are calm already, and the term
             adds 3 link variables to knot-ipm's Schur complement).
     """

@@ -88,6 +88,7 @@ def build_reference(plan: dict):
     # with k_O - k_ref in place of k_O
     reference = plan.get("momentum_reference")
     k_bound = k if reference is None else k - np.asarray(reference, float)
+    linearization = plan.get("momentum_linearization")
     for index, data in enumerate(plan["phases"]):
         knots = np.flatnonzero(phase == index)
         if len(knots) == 0:
@@ -150,6 +151,16 @@ def build_reference(plan: dict):
             continue
         a, b = np.array(region["A"]), np.array(region["b"])
         cons.append(r[knots] @ a.T <= np.tile(b, (len(knots), 1)))
+        if linearization is not None:
+            # k_G linearized at (r̄, ṙ̄): k_O - m (r̄ × ṙ + r × ṙ̄ - r̄ × ṙ̄), each α
+            r_bar, rd_bar = (np.asarray(linearization[key], float)[knots] for key in ("r", "rd"))
+            for alpha in SIGNS:
+                lhs = (k_bound[knots] @ alpha
+                       - m * cp.sum(cp.multiply(rd[knots], np.cross(alpha, r_bar)), axis=1)
+                       - m * cp.sum(cp.multiply(r[knots], np.cross(rd_bar, alpha)), axis=1)
+                       + m * np.cross(r_bar, rd_bar) @ alpha)
+                cons.append(lhs <= s[knots])
+            continue
         for vertex in np.array(region["vertices"]):
             # α.(k - m v × rd) = k.α - m rd.(α × v)
             bound = k_bound[knots] @ SIGNS.T - m * rd[knots] @ np.cross(SIGNS, vertex).T
@@ -168,13 +179,20 @@ def build_reference(plan: dict):
             for data in plan["phases"]
         ])[phase]
         target = centres + np.array([0.0, 0.0, float(plan["com_target_height"])])
+        # k̇_G linearized at the targets: k̇_O - m target × r̈
+        cross = cp.hstack([
+            cp.reshape(cp.multiply(target[:, a], rdd[:, b]) - cp.multiply(target[:, b], rdd[:, a]),
+                       (n, 1), order="C")
+            for a, b in ((1, 2), (2, 0), (0, 1))
+        ])
+        rate = kd - m * cross
         cost = (
             cost
             - w["worst_margin"] * n * cp.min(eps)
             + w["com_centering"] * cp.sum_squares(r[:, :2] - target[:, :2])
             + w["com_height"] * cp.sum_squares(r[:, 2] - target[:, 2])
             + w["com_jerk"] * cp.sum_squares(rdd[1:] - rdd[:-1])
-            + w["momentum_rate_change"] * cp.sum_squares(kd[1:] - kd[:-1])
+            + w["momentum_rate_change"] * cp.sum_squares(rate[1:] - rate[:-1])
         )
     objective = cp.Minimize(cost)
     variables = {"r": r, "rd": rd, "rdd": rdd, "k_O": k, "k_O_dot": kd, "eps": eps, "s": s}

@@ -263,17 +263,51 @@ class MotionDynamics:
 
 
 # --------------------------------------------------------------------------- computation
-def sampled_acceleration(motion) -> np.ndarray:
+def sampled_acceleration(motion, breaks=()) -> np.ndarray:
     """``a = dv/dt`` (M, nv): second-order finite differences on the (non-uniform) sample grid.
 
     Pinocchio's acceleration of a free flyer is the time derivative of the components of its
     root-frame velocity, so differencing ``v`` component-wise is consistent.
+
+    Args:
+        motion: The :class:`~wholebody_cwc.WholeBodyMotion`.
+        breaks: Times [s] where the acceleration jumps (the contact switches, where the contact
+            forces jump and the plan's r̈ and k̇_O change their phase). No difference crosses
+            them: each piece between breaks is differenced on its own (one-sided second-order
+            formulas at its ends), and a sample on a break takes the *left* limit, the
+            acceleration of the interval that ends there (the plan's convention, knot k stands
+            for ``(t[k-1], t[k]]``). A central difference across a touchdown would average the
+            single-support acceleration with the double-support one and judge the average
+            with the single-support cone.
     """
     if motion.n_samples < 3:
         raise InvalidInputError(
             f"the motion has {motion.n_samples} samples; its acceleration needs at least 3."
         )
-    return np.gradient(motion.v, motion.t, axis=0, edge_order=2)
+    t = motion.t
+    breaks = np.asarray(breaks, float).reshape(-1)
+    near = np.clip(np.searchsorted(t, breaks), 1, len(t) - 2) if len(breaks) else []
+    cuts = sorted({int(j) for j, b in zip(near, breaks, strict=True) if abs(t[j] - b) < 1e-9})
+    out = np.empty_like(motion.v)
+    bounds = [0, *cuts, len(t) - 1]
+    for first, last in zip(bounds[:-1], bounds[1:], strict=True):
+        # the piece [first, last]: its first sample is a break (or the start) whose value the
+        # previous piece set (its left limit), unless it is the motion's first sample
+        piece = slice(first, last + 1)
+        if last - first >= 2:
+            values = np.gradient(motion.v[piece], t[piece], axis=0, edge_order=2)
+        else:  # two samples: the one-step rate
+            rate = (motion.v[last] - motion.v[first]) / (t[last] - t[first])
+            values = np.array([rate, rate])
+        start = 0 if first == 0 else 1
+        out[first + start:last + 1] = values[start:]
+    return out
+
+
+def contact_switch_times(plan) -> np.ndarray:
+    """Times [s] of the plan's phase changes: ``t[k]`` where knot k+1 is in another phase."""
+    phase = np.asarray(plan.phase)
+    return np.asarray(plan.t, float)[:-1][phase[1:] != phase[:-1]]
 
 
 def motion_dynamics(motion, humanoid, plan, acceleration=None) -> MotionDynamics:
@@ -308,7 +342,7 @@ def motion_dynamics(motion, humanoid, plan, acceleration=None) -> MotionDynamics
         )
     m, nv = motion.n_samples, humanoid.nv
     if acceleration is None:
-        acceleration = sampled_acceleration(motion)
+        acceleration = sampled_acceleration(motion, contact_switch_times(plan))
     acceleration = np.asarray(acceleration, float)
     if acceleration.shape != (m, nv) or not np.all(np.isfinite(acceleration)):
         raise InvalidInputError(

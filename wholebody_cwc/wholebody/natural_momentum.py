@@ -17,8 +17,10 @@ program:
    momentum the body makes by itself at every knot: the *natural momentum* k_nat
    (:func:`natural_momentum`);
 3. re-plan with the momentum term about it: s bounds ``|k_G - k_nat|_1`` instead of ``|k_G|_1``
-   (``CwcPlanner.plan(momentum_reference=...)``: only the bound rows' right-hand side moves,
-   eq. 18's vertex argument is unchanged); the margin constraints (eq. 10) and everything
+   (``CwcPlanner.plan(momentum_reference=...)``), with k_G linearized at the first plan's CoM
+   and velocity (``momentum_linearization``): eq. 18's bound over the whole CoM region is
+   loose by up to ``m |r - v| |ṙ|`` (3-4 kg m²/s on a walk) and would leave the plan's k_G
+   free to wander from k_nat by that much. The margin constraints (eq. 10) and everything
    else are the paper's.
 
 The new plan's k_G and k̇_G are what the legs do anyway plus what the margin needs, so the
@@ -70,7 +72,7 @@ def natural_momentum(humanoid, plan, rate_hz=None, weights=None, swing=None) -> 
 
 def momentum_consistent_plan(planner, humanoid, boundary=None, weights=None, solver=None,
                              passes: int = 1, rate_hz=None, tracking_weights=None,
-                             swing=None):
+                             swing=None, linearize: bool = True, replan_weights=None):
     """Plan, then re-plan about the natural momentum of the plan's motion (module docstring).
 
     Args:
@@ -84,6 +86,12 @@ def momentum_consistent_plan(planner, humanoid, boundary=None, weights=None, sol
         tracking_weights: Tracker weights of :func:`natural_momentum` (use the ones the motion
             will be tracked with).
         swing: Swing trajectory shape of :func:`natural_momentum`.
+        replan_weights: Objective weights of the re-plans (None: ``weights``), e.g. a larger
+            ``momentum`` c_s to hold k_G to the natural momentum; the first plan keeps
+            ``weights``, and each re-plan keeps the previous plan's smallest margin as a floor.
+        linearize: Bound k_G linearized at the previous pass's CoM and velocity (tight) instead
+            of eq. 18's vertex bound over the region (loose by up to ``m |r - v| |ṙ|``, 3-4
+            kg m²/s on a walk: too loose to hold the plan's k_G to the reference).
 
     Returns:
         The last :class:`~wholebody_cwc.CentroidalPlan`; ``plan.extra["momentum_passes"]``
@@ -101,7 +109,11 @@ def momentum_consistent_plan(planner, humanoid, boundary=None, weights=None, sol
     plan = planner.plan(boundary, weights=weights, solver=solver)
     for _ in range(int(passes)):
         reference = natural_momentum(humanoid, plan, rate_hz, tracking_weights, swing)
-        plan = planner.plan(boundary, weights=weights, solver=solver,
-                            momentum_reference=reference)
+        linearization = (plan.r, plan.rd) if linearize else None
+        # the previous plan is feasible here (only the momentum term changed), so its smallest
+        # margin is a floor the re-plan can always keep: no worst-case margin is traded away
+        plan = planner.plan(boundary, weights=replan_weights or weights, solver=solver,
+                            momentum_reference=reference, momentum_linearization=linearization,
+                            margin_floor=float(np.min(plan.margin)) - 1e-6)
     plan.extra["momentum_passes"] = int(passes)
     return plan

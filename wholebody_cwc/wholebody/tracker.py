@@ -78,7 +78,7 @@ class TrackingWeights:
     posture: float = 10.0
     arm_posture: float = 10.0
     trunk_orientation: float = 1000.0
-    momentum: float = 5e4
+    momentum: float = 5e5
     swing_foot: float = 1e5
     regularization: float = 1e-3
     posture_time_constant: float = 0.3
@@ -174,13 +174,36 @@ def time_grid(plan_times: np.ndarray, rate_hz: float) -> np.ndarray:
     return np.array(times)
 
 
-def finite_difference_velocities(model: pin.Model, t: np.ndarray, q: np.ndarray) -> np.ndarray:
+def finite_difference_velocities(
+    model: pin.Model, t: np.ndarray, q: np.ndarray, breaks=()
+) -> np.ndarray:
     """Velocities (M, nv) from configurations (M, nq) by second-order finite differences.
 
     Interior samples use the non-uniform central formula on ``pinocchio.difference`` of the two
     neighbouring steps; the first and last samples the second-order one-sided formula (a single
     step for two samples). The root velocity is in the root frame (Pinocchio's convention).
+
+    Args:
+        model: The Pinocchio model.
+        t: Sample times [s] (M,).
+        q: Configurations (M, nq).
+        breaks: Times [s] where the acceleration jumps (the plan's contact switches): no
+            difference crosses them (each piece between breaks is differenced on its own, a
+            sample on a break takes the one-sided value of the piece that ends there). Across
+            such a kink the central formula is only first-order accurate, and its error,
+            differenced once more, shows as a spurious acceleration at every touchdown.
     """
+    breaks = np.asarray(breaks, float).reshape(-1)
+    if len(breaks) and len(t) > 2:
+        near = np.clip(np.searchsorted(t, breaks), 1, len(t) - 2)
+        cuts = sorted({int(j) for j, b in zip(near, breaks, strict=True) if abs(t[j] - b) < 1e-9})
+        bounds = [0, *cuts, len(t) - 1]
+        v = np.empty((len(t), model.nv))
+        for first, last in zip(bounds[:-1], bounds[1:], strict=True):
+            piece = finite_difference_velocities(model, t[first:last + 1], q[first:last + 1])
+            start = 0 if first == 0 else 1
+            v[first + start:last + 1] = piece[start:]
+        return v
     m = len(t)
     v = np.zeros((m, model.nv))
     if m < 2:
@@ -595,7 +618,9 @@ def track_plan(
     total_time = time.perf_counter() - start_clock
 
     # PlaCo and Pinocchio share the URDF, joint order and layout (checked at load).
-    v_out = finite_difference_velocities(humanoid.model, times, q_out)
+    phase = np.asarray(plan.phase)
+    switches = np.asarray(plan.t, float)[:-1][phase[1:] != phase[:-1]]
+    v_out = finite_difference_velocities(humanoid.model, times, q_out, switches)
     duration = float(times[-1] - times[0])
     swing_position, swing_angle = _swing_errors(humanoid, targets, q_out)
     return WholeBodyMotion(
@@ -622,6 +647,7 @@ def track_plan(
             "swing_angle_error_max_deg": swing_angle,
             "trunk_frames": [frame for _, frame, _ in trunks],
             "arm_joints": arm_names,
-            "velocity": "second-order finite differences of q (pinocchio.difference)",
+            "velocity": "second-order finite differences of q (pinocchio.difference), "
+            "piecewise between the contact switches",
         },
     )
