@@ -687,7 +687,7 @@ class CwcProblem:
                           self.n_variables, np.zeros(len(alpha)))
 
     def _momentum_rows_linearized(self):
-        """s bounds ``|k_G - k_ref|_1`` with k_G linearized at ``(r̄, ṙ̄)`` (8 rows a knot).
+        """S bounds ``|k_G - k_ref|_1`` with k_G linearized at ``(r̄, ṙ̄)`` (8 rows a knot).
 
         ``k_G = k_O - m r × ṙ ≈ k_O - m (r̄ × ṙ + r × ṙ̄ - r̄ × ṙ̄)`` (first order at the
         previous plan's CoM and velocity, error ``m (r - r̄) × (ṙ - ṙ̄)``), so for every α::
