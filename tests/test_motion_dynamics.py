@@ -15,7 +15,7 @@ from wholebody_cwc import ContactSchedule, WholeBodyMotion, evaluate_plan
 from wholebody_cwc.planning.scenarios import flat_walk_footsteps
 from wholebody_cwc.planning.zmp_baseline import plan_zmp
 from wholebody_cwc.wholebody.collision import SelfCollisionChecker
-from wholebody_cwc.wholebody.dynamics import cwc_margins, plan_contacts
+from wholebody_cwc.wholebody.dynamics import contact_switch_times, cwc_margins, plan_contacts
 
 
 @pytest.fixture(scope="module")
@@ -35,10 +35,17 @@ def test_momentum_and_com_against_pinocchio(talos, flat_walk_motion, dynamics):
         assert np.allclose(dynamics.com[j], pin.centerOfMass(model, data, q), atol=1e-12)
 
 
-def test_momentum_rate_against_finite_differences(flat_walk_motion, dynamics):
+def test_momentum_rate_against_finite_differences(flat_walk_plan, flat_walk_motion, dynamics):
     t = flat_walk_motion.t
     finite = np.gradient(dynamics.momentum, t, axis=0, edge_order=2)
-    inner = slice(2, -2)
+    # the rate jumps at the contact switches (differenced one-sided there): judge the samples
+    # whose central difference does not cross one
+    switches = contact_switch_times(flat_walk_plan)
+    near = np.min(np.abs(t[:, None] - switches[None, :]), axis=1) < 1.5 * np.diff(t).max()
+    inner = np.zeros(len(t), bool)
+    inner[2:-2] = True
+    inner &= ~near
+    assert inner.sum() > 0.8 * len(t)
     scale = np.abs(dynamics.momentum_rate[inner]).max(axis=0)
     error = np.abs(finite[inner] - dynamics.momentum_rate[inner]).max(axis=0)
     # second-order differences of a 100 Hz motion: a few percent of the largest rate
@@ -155,3 +162,27 @@ def test_walk_motion_summary(dynamics):
     assert "margin min" in line and "torque" in line and "velocity" in line
     assert dynamics.margin_min > 0 and dynamics.n_negative_margin == 0
     assert dynamics.as_dict()["worst_torque"]["joint"] in dynamics.joint_names
+
+
+def test_differences_do_not_cross_the_contact_switches():
+    """A piecewise-quadratic motion whose acceleration jumps at t_b: exact on both sides."""
+    from types import SimpleNamespace
+
+    from wholebody_cwc.wholebody.dynamics import sampled_acceleration
+    from wholebody_cwc.wholebody.tracker import finite_difference_velocities
+
+    model = pin.buildSampleModelManipulator()
+    t = np.linspace(0.0, 0.3, 37)
+    t_b = t[18]
+    a0, a1 = np.linspace(-1, 1, model.nv), np.linspace(2, -3, model.nv)
+    v_b = 0.4 + a0 * t_b
+    q = np.where((t <= t_b)[:, None], 0.4 * t[:, None] + 0.5 * a0 * t[:, None] ** 2,
+                 0.4 * t_b + 0.5 * a0 * t_b**2 + v_b * (t - t_b)[:, None]
+                 + 0.5 * a1 * (t - t_b)[:, None] ** 2)
+    exact_v = np.where((t <= t_b)[:, None], 0.4 + a0 * t[:, None], v_b + a1 * (t - t_b)[:, None])
+    v = finite_difference_velocities(model, t, q, breaks=[t_b])
+    np.testing.assert_allclose(v, exact_v, atol=1e-9)
+    assert np.abs(finite_difference_velocities(model, t, q) - exact_v).max() > 1e-3
+    acceleration = sampled_acceleration(SimpleNamespace(t=t, v=exact_v, n_samples=len(t)), [t_b])
+    expected = np.where((t <= t_b)[:, None], a0, a1)  # the left limit on the switch
+    np.testing.assert_allclose(acceleration, expected, atol=1e-9)

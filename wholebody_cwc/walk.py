@@ -37,6 +37,8 @@ WALK_MOMENTUM_RATE_CHANGE = 0.1
 #: c_s of the walk's robust plans: with the momentum-consistent pass it holds the plan's k_G to
 #: the momentum the body makes by itself (docs/whole_body.md).
 WALK_MOMENTUM_WEIGHT = 30.0
+#: Momentum-task weight of the tracker on ZMP plans (TrackingWeights.momentum is 5e5).
+ZMP_MOMENTUM_WEIGHT = 5e4
 WALK_FILES = ("plan.json", "motion.npz", "motion.csv", "walk.html", "figures/*.png")
 
 
@@ -355,7 +357,7 @@ def run_walk(
     from .planning.evaluation import evaluate_plan
     from .planning.zmp_baseline import plan_zmp
     from .wholebody.natural_momentum import momentum_consistent_plan
-    from .wholebody.tracker import track_plan
+    from .wholebody.tracker import TrackingWeights, track_plan
 
     if planner not in PLANNERS:
         raise InvalidInputError(
@@ -438,7 +440,10 @@ def run_walk(
     lap("solve")
     evaluation = evaluate_plan(plan)
     lap("evaluation")
-    motion = track_plan(humanoid, plan, progress=progress)
+    # a ZMP plan does not plan k_G (it is 0 by construction): tracking that hard only makes the
+    # arms cancel the legs' momentum (Talos arm_left_2_joint 1.47x its limit at 5e5)
+    tracking = TrackingWeights(momentum=ZMP_MOMENTUM_WEIGHT) if planner == "zmp" else None
+    motion = track_plan(humanoid, plan, weights=tracking, progress=progress)
     report = motion.consistency_report(humanoid, plan)
     lap("tracking")
     dynamics = motion.dynamics(humanoid, plan)
