@@ -49,9 +49,20 @@ def paper_flat_plan():
 
 @pytest.fixture(scope="session")
 def flat_walk_plan(talos):
-    """A short flat Talos walk planned by the default CWC planner (session-cached)."""
-    from wholebody_cwc import BoundaryConditions, ContactSchedule, CwcPlanner, GaitTiming
+    """A short flat Talos walk planned as ``walk`` does (session-cached).
+
+    The default CWC planner with the walk's weights and one momentum-consistent re-plan
+    (:func:`~wholebody_cwc.momentum_consistent_plan`), so its k_G is one the body makes.
+    """
+    from wholebody_cwc import (
+        BoundaryConditions,
+        ContactSchedule,
+        CwcPlanner,
+        GaitTiming,
+        momentum_consistent_plan,
+    )
     from wholebody_cwc.planning.scenarios import flat_walk_footsteps
+    from wholebody_cwc.walk import walk_plan_weights
 
     timing = GaitTiming(dt=0.05, initial_double_support=0.6, single_support=0.5,
                         double_support=0.2, final_double_support=0.6)
@@ -59,7 +70,10 @@ def flat_walk_plan(talos):
     schedule = ContactSchedule.from_footsteps(left, right, steps, timing)
     planner = CwcPlanner(schedule, talos.mass, talos.name, regions="paper-box",
                          nominal_com_height=talos.nominal_com_height)
-    return planner.plan(BoundaryConditions(initial_com=talos.nominal_com))
+    weights, replan_weights = walk_plan_weights()
+    boundary = BoundaryConditions(initial_com=talos.nominal_com)
+    return momentum_consistent_plan(planner, talos, boundary, weights,
+                                    replan_weights=replan_weights)
 
 
 @pytest.fixture(scope="session")

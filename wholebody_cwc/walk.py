@@ -290,6 +290,20 @@ def _overlay(result_plan, terrain, evaluation, motion):
     return overlay, forces
 
 
+def walk_plan_weights(objective: str = "robust", momentum_passes: int = 1):
+    """The walk's CWC weights: ``(first plan, momentum re-plans)`` (:class:`CwcWeights`).
+
+    With the robust objective and momentum passes, the first plan smooths the linearized k̇_G
+    (c_k = :data:`WALK_MOMENTUM_RATE_CHANGE`) and the re-plans also weigh the momentum term by
+    :data:`WALK_MOMENTUM_WEIGHT`; otherwise both are ``CwcWeights.defaults(objective)``.
+    """
+    weights = CwcWeights.defaults(objective)
+    if objective != "robust" or not momentum_passes:
+        return weights, weights
+    weights = replace(weights, momentum_rate_change=WALK_MOMENTUM_RATE_CHANGE)
+    return weights, replace(weights, momentum=WALK_MOMENTUM_WEIGHT)
+
+
 def run_walk(
     robot: str | Humanoid = "talos",
     terrain: str = "flat",
@@ -419,10 +433,7 @@ def run_walk(
         final_com = schedule.phases[-1].support_center + [0.0, 0.0, humanoid.nominal_com_height]
         if not cwc.regions[-1].contains(final_com, 0.0):
             final_com = None  # outside the last phase's region: left free
-        weights = replan_weights = CwcWeights.defaults(objective)
-        if objective == "robust" and momentum_passes:
-            weights = replace(weights, momentum_rate_change=WALK_MOMENTUM_RATE_CHANGE)
-            replan_weights = replace(weights, momentum=WALK_MOMENTUM_WEIGHT)
+        weights, replan_weights = walk_plan_weights(objective, momentum_passes)
         plan = momentum_consistent_plan(
             cwc, humanoid, BoundaryConditions(initial_com=initial_com, final_com=final_com),
             weights=weights, solver=solver, passes=momentum_passes,
