@@ -6,7 +6,6 @@ tracked motion (its own centroidal momentum and CWC margin).
 """
 
 import json
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -14,7 +13,6 @@ import pytest
 from wholebody_cwc import (
     BoundaryConditions,
     CentroidalPlan,
-    CwcWeights,
     InvalidInputError,
     momentum_consistent_plan,
     natural_momentum,
@@ -23,7 +21,7 @@ from wholebody_cwc import (
 from wholebody_cwc.planning.planner import CwcPlanner
 from wholebody_cwc.solvers.cvxpy_reference import solve_reference
 from wholebody_cwc.testing import assert_plan_consistent
-from wholebody_cwc.walk import WALK_MOMENTUM_RATE_CHANGE, WALK_MOMENTUM_WEIGHT, walk_schedule
+from wholebody_cwc.walk import walk_plan_weights, walk_schedule
 
 SIGNS = np.array([[a, b, c] for a in (1, -1) for b in (1, -1) for c in (1, -1)], float)
 
@@ -150,11 +148,11 @@ def test_the_consistent_plan_is_followed_better(talos, walk):
     body can make.
     """
     planner, boundary = walk
-    weights = replace(CwcWeights.defaults("robust"), momentum_rate_change=WALK_MOMENTUM_RATE_CHANGE,
-                      momentum=WALK_MOMENTUM_WEIGHT)
+    weights, replan_weights = walk_plan_weights()
     results = {}
     for passes in (0, 1):
-        plan = momentum_consistent_plan(planner, talos, boundary, weights, passes=passes)
+        plan = momentum_consistent_plan(planner, talos, boundary, weights, passes=passes,
+                                        replan_weights=replan_weights)
         assert plan.extra["momentum_passes"] == passes
         motion = track_plan(talos, plan, progress=False)
         dynamics = motion.dynamics(talos, plan)
