@@ -106,7 +106,7 @@ def test_derived_regions_on_the_tilted_course_without_fallback(robot_name, reque
     _, left, right, schedule = walk_schedule("tilted", robot)
     planner = CwcPlanner(schedule, robot.mass, robot.name, regions="derived",
                          nominal_com_height=robot.nominal_com_height)
-    assert planner.region_notes == []
+    assert not any("gait box alone" in note for note in planner.region_notes)
     plan = planner.plan(BoundaryConditions(initial_com=robot.nominal_com_over(left, right)))
     assert evaluate_plan(plan).margin.min() >= (5.0 if robot_name == "talos" else 1.0)
 

@@ -38,6 +38,7 @@ from wholebody_cwc.regions.derived import (
 )
 from wholebody_cwc.regions.exploration import generate_foot_regions
 from wholebody_cwc.regions.foot_region import FootCoMRegion
+from wholebody_cwc.regions.polytope import polytope_volume
 from wholebody_cwc.regions.soundness import soundness_check
 
 TIMING = GaitTiming(dt=0.05)
@@ -239,13 +240,59 @@ def test_soundness_whole_body_ik(robot, course):
     if course == "tilted":
         assert {("double", True), ("single", True)} <= kinds
     for result in results:
-        # flat: every phase >= 95 %; tilted stances (the polytope placed upright, the ankle
-        # taking the tilt): >= 95 % over the phases, >= 85 % each (Talos's roll/pitch double
-        # support on 15 deg blocks: 87.5 %; docs/com_regions.md)
-        assert result.rate >= (0.95 if course == "flat" else 0.85), (
-            result.phase, result.rate, result.failures[:3])
+        # every phase >= 95 %, tilted stances included (their soles' polytopes explored at the
+        # tilt; with the flat soles' polytopes Talos's roll/pitch double support on 15 deg
+        # blocks reached 87.5 %, docs/com_regions.md)
+        assert result.rate >= 0.95, (result.phase, result.rate, result.failures[:3])
         assert result.max_error < 1e-3
-    assert np.mean([r.rate for r in results]) >= 0.95
+
+
+def test_flat_polytopes_on_tilted_soles_miss_the_ankle_limit(talos):
+    """The flat sole's polytope placed on a tilted sole overreaches where the ankle runs out.
+
+    Talos's single support on a block rolled 15 deg: whole-body IK misses points of the region
+    built from the flat sole's polytope (``tilted="flat"``), at the region's outer edge where the
+    ankle roll joint is at its limit; the polytope explored at the tilt leaves them out.
+    """
+    schedule = tilted_schedule(talos, *TILTED["talos"])
+    phase = 5  # single support, the right sole on a block rolled about x
+    (contact,) = schedule.phases[phase].contacts
+    assert contact.normal[2] < 0.97 and abs(contact.normal[1]) > 0.25
+    flat = derived_regions(schedule, talos, tilted="flat")[phase]
+    explored = derived_regions(schedule, talos)[phase]
+    assert polytope_volume(explored) < 0.95 * polytope_volume(flat)
+    (check,) = soundness_check(talos, schedule, derived_regions(schedule, talos, tilted="flat"),
+                               n_points=40, seed=7, phases=[phase])
+    assert check.rate < 0.95 and check.failures
+    # the misses lie outside the explored region
+    outside = [not explored.contains(point, 1e-9) for point in check.failures]
+    assert np.mean(outside) >= 0.5, outside
+
+
+def test_tilted_polytopes_cache_and_exploration(talos):
+    """The cached tilted polytopes are what exploration gives; a new tilt is explored once."""
+    from wholebody_cwc.regions.cache import load_tilted_foot_regions
+    from wholebody_cwc.regions.derived import sole_tilt
+    from wholebody_cwc.regions.exploration import tilted_foot_region
+
+    cached = load_tilted_foot_regions(talos)
+    assert len(cached) >= 8 and all(r.tilt is not None for r in cached)
+    first = cached[0]
+    fresh = tilted_foot_region(talos, first.foot, first.tilt, seed=first.seed,
+                               n_samples=first.n_samples, margin=first.margin)
+    for key in ("A", "b", "vertices", "center", "radii"):
+        np.testing.assert_allclose(getattr(fresh, key), getattr(first, key), atol=1e-7,
+                                   err_msg=key)
+    # a 5 deg roll (not in the cache): explored once, shared by the phases that stand on it
+    schedule = tilted_schedule(talos, 5.0, 0.2, 0.0)
+    extra: list = []
+    derived_regions(schedule, talos, tilted_regions=extra)
+    tilts = [(f, sole_tilt(c.rotation)) for p in schedule.phases
+             for f, c in zip(p.feet, p.contacts, strict=True) if c.normal[2] < 1 - 1e-9]
+    assert len(extra) == len({(f, tuple(np.round(t, 9).ravel())) for f, t in tilts}) == 3
+    again = list(extra)
+    derived_regions(schedule, talos, tilted_regions=again)
+    assert len(again) == 3  # nothing explored the second time
 
 
 def test_sample_in_polytope_is_inside(rng):

@@ -166,10 +166,21 @@ def _walk(args) -> int:
 
 
 def _regions(args) -> int:
-    from .regions.cache import load_foot_regions, regenerate_regions
+    from .regions.cache import load_foot_regions, load_tilted_foot_regions, regenerate_regions
+    from .robot.humanoid import Humanoid
+    from .walk import builtin_course_tilts
 
-    path = regenerate_regions(args.robot, seed=args.seed, n_samples=args.samples, progress=True)
+    humanoid = Humanoid.from_name(args.robot)
+    path = regenerate_regions(
+        humanoid,
+        seed=args.seed,
+        n_samples=args.samples,
+        progress=True,
+        tilts=builtin_course_tilts(humanoid),
+    )
     for region in load_foot_regions(args.robot, path).values():
+        print(region.summary())
+    for region in load_tilted_foot_regions(args.robot, path):
         print(region.summary())
     print(f"wrote {path}")
     return 0
@@ -352,7 +363,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     compare.set_defaults(func=_compare)
 
-    regions = sub.add_parser("regions", help="regenerate a robot's kinematic CoM-region cache")
+    regions = sub.add_parser(
+        "regions",
+        help="regenerate a robot's kinematic CoM-region cache (flat soles and the built-in "
+        "courses' tilted soles)",
+    )
     regions.add_argument("--robot", default="talos", help="robot name (default: talos)")
     regions.add_argument("--seed", type=_seed, default=0, help="random seed >= 0 (default 0)")
     regions.add_argument(

@@ -244,6 +244,24 @@ def walk_schedule(terrain: str, robot: Humanoid, steps: int | None = None):
     )
 
 
+def builtin_course_tilts(robot: Humanoid) -> list[tuple[str, np.ndarray]]:
+    """The distinct ``(foot, tilt)`` of the tilted soles of every built-in course.
+
+    What ``wholebody-cwc regions`` explores and caches next to the flat polytopes, so planning the
+    built-in courses explores nothing (:func:`~wholebody_cwc.regions.derived.derived_regions`).
+    """
+    from .regions.derived import TILT_MATCH_TOLERANCE, schedule_tilts
+
+    out: list[tuple[str, np.ndarray]] = []
+    for terrain in TERRAINS:
+        for foot, tilt in schedule_tilts(walk_schedule(terrain, robot)[3]):
+            if not any(
+                f == foot and np.max(np.abs(t - tilt)) <= TILT_MATCH_TOLERANCE for f, t in out
+            ):
+                out.append((foot, tilt))
+    return out
+
+
 def _overlay(result_plan, terrain, evaluation, motion):
     from .viz.scene import SceneOverlay, terrain_scene_boxes
 

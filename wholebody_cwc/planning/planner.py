@@ -318,10 +318,15 @@ class CwcPlanner:
     def _derived_regions(self, name: str, nominal_com_height: float | None) -> list:
         """Kinematic regions ∩ gait boxes (``name``: derived, derived-ellipsoid, kinematic).
 
-        Per phase, the gait box alone (centred on the stance soles) where the intersection is
-        empty or cannot hold the robot at rest (a static LP): the kinematic region alone makes the
-        |k_G|_1 bound so loose that the planned angular momentum grows tenfold (Talos on the
-        tilted course: max |k_G|_1 116 vs 20 kg m^2/s, and the tracked motion flails its arms).
+        A tilted sole's polytope is the one explored at its tilt (:func:`derived_regions`). Per
+        phase where the intersection is empty or cannot hold the robot at rest (a static LP),
+        the same with the flat soles' polytopes (``tilted="flat"``: the exploration with the
+        pelvis exactly upright and only the stance leg moving is conservative, and on G1's 3 deg
+        rolled blocks it leaves the stance foot's centre out of reach, which whole-body IK
+        reaches), and where that fails too, the gait box alone (centred on the stance soles):
+        the kinematic region alone makes the |k_G|_1 bound so loose that the planned angular
+        momentum grows tenfold (Talos on the tilted course: max |k_G|_1 116 vs 20 kg m^2/s, and
+        the tracked motion flails its arms). ``region_notes`` names every such phase.
         """
         from ..regions.derived import derived_regions
 
@@ -330,11 +335,29 @@ class CwcPlanner:
             return kinematic
         regions = []
         plain = gait_boxes(self.schedule, nominal_com_height)
+        flat = None  # the flat soles' polytopes, derived if a phase needs them
+
+        def at_rest(index, gated):
+            return (gated is not None
+                    and self._static_margin(index, gated) >= self.margin_lower_bound + 1.0)
+
         for index, (region, box) in enumerate(
             zip(kinematic, gait_boxes(self.schedule, nominal_com_height, kinematic), strict=True)
         ):
             gated = _intersect(region, box)
-            if gated is None or self._static_margin(index, gated) < self.margin_lower_bound + 1.0:
+            if not at_rest(index, gated) and any(
+                c.normal[2] < 1 - 1e-9 for c in self.schedule.phases[index].contacts
+            ):
+                if flat is None:
+                    flat = derived_regions(self.schedule, self.robot, tilted="flat")
+                flat_box = gait_boxes(self.schedule, nominal_com_height, flat)[index]
+                gated = _intersect(flat[index], flat_box)
+                if at_rest(index, gated):
+                    self.region_notes.append(
+                        f"phase {index}: flat soles' polytopes (the ones explored at the "
+                        "tilt cannot hold the robot at rest)"
+                    )
+            if not at_rest(index, gated):
                 regions.append(plain[index])
                 self.region_notes.append(f"phase {index}: gait box alone")
             else:

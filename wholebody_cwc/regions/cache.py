@@ -17,7 +17,13 @@ import numpy as np
 from ..exceptions import RobotFileError
 from ..robot.description import robots_directory
 from ..robot.humanoid import FEET, Humanoid
-from .exploration import DEFAULT_MARGIN, DEFAULT_N_SAMPLES, generate_foot_regions
+from .exploration import (
+    DEFAULT_MARGIN,
+    DEFAULT_N_SAMPLES,
+    TILTED_N_SAMPLES,
+    generate_foot_regions,
+    tilted_foot_region,
+)
 from .foot_region import FootCoMRegion
 
 #: Format version of the cache files (bump when the generation method changes).
@@ -44,8 +50,12 @@ def model_fingerprint(humanoid: Humanoid) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def regions_to_json(humanoid: Humanoid, regions: dict[str, FootCoMRegion]) -> dict:
-    """Cache-file content for ``regions``."""
+def regions_to_json(
+    humanoid: Humanoid,
+    regions: dict[str, FootCoMRegion],
+    tilted: list[FootCoMRegion] | tuple = (),
+) -> dict:
+    """Cache-file content for ``regions`` (and polytopes explored at given sole tilts)."""
     first = regions[FEET[0]]
     return {
         "format": "wholebody_cwc.com_region",
@@ -62,6 +72,7 @@ def regions_to_json(humanoid: Humanoid, regions: dict[str, FootCoMRegion]) -> di
         "n_samples": first.n_samples,
         "margin": first.margin,
         "feet": {foot: regions[foot].to_dict() for foot in FEET},
+        "tilted": [region.to_dict() for region in tilted],
     }
 
 
@@ -72,6 +83,8 @@ def regenerate_regions(
     margin: float = DEFAULT_MARGIN,
     progress: bool = True,
     path: str | Path | None = None,
+    tilts=(),
+    tilted_n_samples: int = TILTED_N_SAMPLES,
 ) -> Path:
     """Derive a robot's per-foot CoM polytopes and write the cache (``wholebody-cwc regions``).
 
@@ -82,16 +95,27 @@ def regenerate_regions(
         margin: Erosion of each polytope [m].
         progress: Show tqdm progress bars.
         path: Output file (default :func:`cache_path`).
+        tilts: ``(foot, tilt)`` pairs (tilt: (3, 3) rotation in the sole's heading frame, see
+            :func:`~wholebody_cwc.regions.derived.schedule_tilts`) whose polytopes are explored
+            too (:func:`~wholebody_cwc.regions.exploration.tilted_foot_region`) and cached, so
+            planning on those tilts explores nothing.
+        tilted_n_samples: Random interior points checked by IK per tilted polytope.
 
     Returns:
         The path written.
     """
+    from tqdm import tqdm
+
     humanoid = robot if isinstance(robot, Humanoid) else Humanoid.from_name(robot)
     regions = generate_foot_regions(humanoid, seed, n_samples, margin, progress)
+    tilted = [
+        tilted_foot_region(humanoid, foot, tilt, seed, tilted_n_samples, margin)
+        for foot, tilt in tqdm(list(tilts), desc="tilted soles", disable=not progress)
+    ]
     path = Path(path) if path is not None else cache_path(humanoid.name)
     from ..fileio import atomic_write, dumps_json
 
-    return atomic_write(path, dumps_json(regions_to_json(humanoid, regions)) + "\n")
+    return atomic_write(path, dumps_json(regions_to_json(humanoid, regions, tilted)) + "\n")
 
 
 def load_foot_regions(
@@ -143,4 +167,31 @@ def load_foot_regions(
     return regions
 
 
+def load_tilted_foot_regions(
+    robot: str | Humanoid, path: str | Path | None = None
+) -> list[FootCoMRegion]:
+    """The polytopes the cache holds for tilted soles (``FootCoMRegion.tilt`` set; never samples).
 
+    An empty list if the cache has none (a cache written before 2026-12-17) or is missing: the
+    tilted soles' polytopes are then explored when needed
+    (:func:`~wholebody_cwc.regions.derived.derived_regions`). A malformed entry raises
+    :class:`RobotFileError` like :func:`load_foot_regions`.
+    """
+    name = robot.name if isinstance(robot, Humanoid) else str(robot)
+    path = Path(path) if path is not None else cache_path(name)
+    if not path.is_file():
+        return []
+    try:
+        data = json.loads(path.read_text())
+        regions = [FootCoMRegion.from_dict(entry) for entry in data.get("tilted", [])]
+    except (KeyError, TypeError, ValueError, AttributeError) as error:
+        raise RobotFileError(
+            f"{path} is malformed ({error}); regenerate it with "
+            f"`wholebody-cwc regions --robot {name}`."
+        ) from error
+    if any(region.tilt is None or region.foot not in FEET for region in regions):
+        raise RobotFileError(
+            f"{path}: a 'tilted' entry has no tilt or an unknown foot; regenerate it with "
+            f"`wholebody-cwc regions --robot {name}`."
+        )
+    return regions

@@ -1,9 +1,11 @@
-"""Per-phase CoM regions at planning time (Sec. III-B, eq. 14), no sampling.
+"""Per-phase CoM regions at planning time (Sec. III-B, eq. 14).
 
-The stance soles' per-foot polytopes placed at the soles' poses (tilted soles included) and
-intersected (cdd H → V), pruned to at most ``max_vertices`` vertices (a subset's hull lies inside
-the intersection, so pruning only removes admissible points). Empty or degenerate intersections
-raise :class:`GeometryError` naming the phase. Lengths [m].
+The stance soles' per-foot polytopes placed at the soles' poses and intersected (cdd H → V),
+pruned to at most ``max_vertices`` vertices (a subset's hull lies inside the intersection, so
+pruning only removes admissible points). A tilted sole's polytope is the one explored with the
+sole at that tilt (the ankle takes the tilt): read from the robot's cache for the built-in
+courses' tilts, explored by IK once per foot and tilt otherwise. Empty or degenerate
+intersections raise :class:`GeometryError` naming the phase. Lengths [m].
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from ..contact.schedule import ContactSchedule
 from ..exceptions import GeometryError, InvalidInputError
 from ..geometry.polytope import cdd_facets, cdd_vertices, chebyshev_radius, prune_vertices
 from ..robot.humanoid import FEET, Humanoid
-from .cache import load_foot_regions
+from .cache import load_foot_regions, load_tilted_foot_regions
 from .foot_region import FootCoMRegion
 from .polytope import ComPolytope
 
@@ -73,10 +75,46 @@ def intersect_placed(
 #: How a per-foot polytope is placed on a sole (see :func:`derived_regions`).
 PLACEMENTS = ("upright", "pose")
 #: Erosion of an upright-placed polytope per radian of its sole's tilt [m/rad] (the ankle that
-#: takes the tilt has less range left at the polytope's edges). 0 by default: 0.05-0.1 m/rad
-#: raised Talos's worst tilted double support from 87.5 % to only 90 % reached by whole-body IK,
-#: and 0.1 m/rad leaves its tilted course's 0.45 s double supports no feasible transition.
+#: takes the tilt has less range left at the polytope's edges). 0 by default: with the flat
+#: polytopes (``tilted="flat"``) 0.05-0.1 m/rad raised Talos's worst tilted double support from
+#: 87.5 % to only 90 % reached by whole-body IK, and 0.1 m/rad leaves its tilted course's 0.45 s
+#: double supports no feasible transition; the polytopes explored at the tilt need none.
 TILT_EROSION = 0.0
+#: Where a tilted sole's polytope comes from (see :func:`derived_regions`).
+TILTED_SOURCES = ("explore", "flat")
+#: Two tilts closer than this (largest entry of the rotation difference) share a polytope.
+TILT_MATCH_TOLERANCE = 1e-6
+
+
+def heading_rotation(rotation) -> np.ndarray:
+    """The yaw-only rotation (3, 3) with a sole's heading (its x axis projected on the ground)."""
+    rotation = np.asarray(rotation, float)
+    heading = np.arctan2(rotation[1, 0], rotation[0, 0])
+    if abs(rotation[2, 0]) > 1.0 - 1e-9:  # the sole's x axis vertical: use its y axis
+        heading = np.arctan2(-rotation[0, 1], rotation[1, 1])
+    c, s = np.cos(heading), np.sin(heading)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def sole_tilt(rotation) -> np.ndarray | None:
+    """A sole's rotation in its heading frame, ``R_yaw^T R`` (3, 3); None for a horizontal sole."""
+    rotation = np.asarray(rotation, float)
+    if np.all(np.abs(rotation[:2, 2]) <= 1e-12):
+        return None
+    return heading_rotation(rotation).T @ rotation
+
+
+def schedule_tilts(schedule: ContactSchedule) -> list[tuple[str, np.ndarray]]:
+    """The distinct ``(foot, tilt)`` of a schedule's tilted stance soles (:func:`sole_tilt`)."""
+    out: list[tuple[str, np.ndarray]] = []
+    for phase in schedule.phases:
+        for foot, contact in zip(phase.feet, phase.contacts, strict=True):
+            tilt = sole_tilt(contact.rotation)
+            if tilt is not None and not any(
+                f == foot and np.max(np.abs(t - tilt)) <= TILT_MATCH_TOLERANCE for f, t in out
+            ):
+                out.append((foot, tilt))
+    return out
 
 
 def ankle_offsets(humanoid: Humanoid) -> dict[str, np.ndarray]:
@@ -100,11 +138,7 @@ def upright_pose(position, rotation, ankle) -> tuple[np.ndarray, np.ndarray]:
     position, rotation = np.asarray(position, float), np.asarray(rotation, float)
     if np.all(np.abs(rotation[:2, 2]) <= 1e-12):
         return position, rotation
-    heading = np.arctan2(rotation[1, 0], rotation[0, 0])
-    if abs(rotation[2, 0]) > 1.0 - 1e-9:  # the sole's x axis vertical: use its y axis
-        heading = np.arctan2(-rotation[0, 1], rotation[1, 1])
-    c, s = np.cos(heading), np.sin(heading)
-    yaw = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    yaw = heading_rotation(rotation)
     return position + rotation @ ankle - yaw @ ankle, yaw
 
 
@@ -116,17 +150,28 @@ def derived_regions(
     height_band: tuple[float, float] | None = None,
     placement: str = "upright",
     tilt_erosion: float = TILT_EROSION,
+    tilted: str = "explore",
+    tilted_regions: list[FootCoMRegion] | None = None,
 ) -> list[ComPolytope]:
     """Kinematic CoM region of every phase: the intersection of its stance soles' polytopes.
 
-    Each stance sole's cached polytope (explored with the sole flat and the pelvis upright) is
-    placed on the contact and the placed polytopes are intersected (cdd, H → V). No sampling
-    happens here. ``placement="upright"`` (default) keeps the pelvis upright on tilted faces:
-    the polytope keeps its world orientation up to the sole's heading and moves with the ankle
-    (:func:`upright_pose`; the ankle takes the tilt). ``"pose"`` rotates it with the sole
-    (``ContactSurface.rotation``), as if the whole robot tilted with the face: on Talos's tilted
-    course that leaves the 0.45 s double supports between 15 deg blocks no feasible CoM
-    transition. Horizontal soles give the same regions either way.
+    Each stance sole's polytope is placed on the contact and the placed polytopes are
+    intersected (cdd, H → V). ``placement="upright"`` (default) keeps the pelvis upright on
+    tilted faces: the polytope keeps its world orientation up to the sole's heading and moves
+    with the ankle (:func:`upright_pose`; the ankle takes the tilt). ``"pose"`` rotates the flat
+    sole's polytope with the sole (``ContactSurface.rotation``), as if the whole robot tilted
+    with the face: on Talos's tilted course that leaves the 0.45 s double supports between
+    15 deg blocks no feasible CoM transition. Horizontal soles give the same regions either way.
+
+    With ``"upright"``, a tilted sole's polytope is by default (``tilted="explore"``) the one
+    explored with the sole turned by its tilt about the ankle and the pelvis upright
+    (:func:`~wholebody_cwc.regions.exploration.tilted_foot_region`): the ankle that takes the
+    tilt has that much less range, which the flat sole's polytope ignores (with it, whole-body
+    IK reached only 87.5 % of the points of Talos's worst tilted phase, the misses at the ankle
+    roll or pitch limit; 100 % on every phase with the explored ones). Tilts found in the
+    robot's cache (the built-in courses', written by ``wholebody-cwc regions``) cost nothing;
+    each other distinct ``(foot, tilt)`` is explored once per call (about a second).
+    ``tilted="flat"`` uses the flat sole's polytope (no IK; the behaviour before 2026-12-17).
 
     Args:
         schedule: The contact schedule (its phases' ``feet`` name the stance soles).
@@ -140,8 +185,14 @@ def derived_regions(
             already bound the region in every direction.
         placement: ``"upright"`` or ``"pose"`` (above).
         tilt_erosion: With ``"upright"``, every facet of a tilted sole's polytope moves inward
-            by this much per radian of the sole's tilt [m/rad] (the ankle that takes the tilt
-            has less range left; 0.1 m/rad is 2.6 cm on a 15 deg face; default 0).
+            by this much per radian of the sole's tilt [m/rad] (0.1 m/rad is 2.6 cm on a 15 deg
+            face; default 0).
+        tilted: ``"explore"`` or ``"flat"``: where a tilted sole's polytope comes from (above).
+        tilted_regions: Polytopes explored at given tilts (``FootCoMRegion.tilt`` set) to look
+            tilted soles up in before exploring; None: the robot's cache
+            (:func:`~wholebody_cwc.regions.cache.load_tilted_foot_regions`) if ``foot_regions``
+            is None, else none. Explored polytopes are appended to a list given here, so a
+            caller can share them between calls.
 
     Returns:
         One :class:`ComPolytope` per phase (``ContactSchedule.phases`` order).
@@ -153,10 +204,43 @@ def derived_regions(
         raise InvalidInputError(
             f"placement = {placement!r}; expected one of {', '.join(PLACEMENTS)}."
         )
+    if tilted not in TILTED_SOURCES:
+        raise InvalidInputError(
+            f"tilted = {tilted!r}; expected one of {', '.join(TILTED_SOURCES)}."
+        )
     if isinstance(humanoid, str):
         humanoid = Humanoid.from_name(humanoid)
     regions = foot_regions if foot_regions is not None else load_foot_regions(humanoid)
+    if tilted_regions is None:
+        tilted_regions = load_tilted_foot_regions(humanoid) if foot_regions is None else []
     ankles = ankle_offsets(humanoid)
+    placo_robot = []  # built on the first exploration
+
+    def polytope(foot, contact, k) -> FootCoMRegion:
+        """The polytope of ``foot`` on ``contact`` (explored at its tilt if needed)."""
+        tilt = sole_tilt(contact.rotation)
+        if placement == "pose" or tilted == "flat" or tilt is None:
+            return regions[foot]
+        for region in tilted_regions:
+            if region.foot == foot and region.tilt is not None and (
+                np.max(np.abs(np.asarray(region.tilt) - tilt)) <= TILT_MATCH_TOLERANCE
+            ):
+                return region
+        from .exploration import tilted_foot_region
+        from .ik import PlacoRobot
+
+        if not placo_robot:
+            placo_robot.append(PlacoRobot(humanoid))
+        try:
+            region = tilted_foot_region(humanoid, foot, tilt, placo_robot=placo_robot[0])
+        except GeometryError as error:
+            raise GeometryError(
+                f"phase {k} ({schedule.phases[k].describe()}): {foot} sole on {contact.name!r} "
+                f"(normal {np.round(contact.normal, 3).tolist()}): no kinematic CoM region at "
+                f"that tilt: {error}. Make the surface flatter."
+            ) from error
+        tilted_regions.append(region)
+        return region
 
     def pose(foot, contact):
         if placement == "pose":
@@ -174,21 +258,27 @@ def derived_regions(
     for k, phase in enumerate(schedule.phases):
         origin = np.asarray(phase.contacts[0].position, float)
         poses = [pose(foot, c) for foot, c in zip(phase.feet, phase.contacts, strict=True)]
+        polytopes = [
+            polytope(foot, c, k) for foot, c in zip(phase.feet, phase.contacts, strict=True)
+        ]
         key = tuple(
             (
                 foot,
+                id(region),
                 tuple(np.round(position - origin, 12)),
                 tuple(np.round(rotation, 12).ravel()),
             )
-            for foot, (position, rotation) in zip(phase.feet, poses, strict=True)
+            for foot, region, (position, rotation) in zip(
+                phase.feet, polytopes, poses, strict=True
+            )
         )
         if key not in cache:
             placements = [
-                (regions[foot], position - origin, rotation,
+                (region, position - origin, rotation,
                  tilt_erosion * float(np.arccos(np.clip(c.normal[2], -1.0, 1.0)))
                  if placement == "upright" else 0.0)
-                for foot, (position, rotation), c in zip(
-                    phase.feet, poses, phase.contacts, strict=True
+                for region, (position, rotation), c in zip(
+                    polytopes, poses, phase.contacts, strict=True
                 )
             ]
             extra = None

@@ -71,16 +71,32 @@ def _sole_at_origin(humanoid: Humanoid, foot: str) -> np.ndarray:
     return q
 
 
-class _FootExplorer:
-    """IK with one sole fixed at the origin, the pelvis upright and only the stance leg free."""
+def tilted_sole_pose(humanoid: Humanoid, foot: str, tilt) -> pin.SE3:
+    """The sole pose rotated by ``tilt`` (3x3) about its ankle from the flat sole at the origin.
 
-    def __init__(self, humanoid: Humanoid, foot: str, placo_robot: PlacoRobot | None = None):
+    The ankle (the sole frame's parent joint) stays where it is with the sole flat at the origin,
+    so a region explored with this sole pose is placed on a tilted contact like the flat one
+    (:func:`~wholebody_cwc.regions.derived.upright_pose`).
+    """
+    tilt = np.asarray(tilt, float)
+    frame = humanoid.model.frames[humanoid.frame_id(humanoid.sole_frame(foot))]
+    ankle = np.array(frame.placement.inverse().translation)  # ankle in the sole frame
+    return pin.SE3(tilt, ankle - tilt @ ankle)
+
+
+class _FootExplorer:
+    """IK with one sole fixed (flat or tilted about its ankle), pelvis upright, stance leg free."""
+
+    def __init__(
+        self,
+        humanoid: Humanoid,
+        foot: str,
+        placo_robot: PlacoRobot | None = None,
+        tilt: np.ndarray | None = None,
+    ):
         self.pr = placo_robot or PlacoRobot(humanoid)
         self.q0 = _sole_at_origin(humanoid, foot)
         self.pr.set_q(self.q0)
-        self.center = self.pr.com()
-        self.anchor_points: list[np.ndarray] = [self.center]
-        self.anchor_q: list[np.ndarray] = [self.q0.copy()]
         self.ik = ComIk(self.pr)
         solver = self.ik.solver
         free = set(chain_joints(humanoid.model, humanoid.frame_id(humanoid.sole_frame(foot))))
@@ -93,6 +109,23 @@ class _FootExplorer:
         pelvis = self.pr.robot.get_T_world_frame(self.pr.root_body)[:3, :3]
         solver.add_orientation_task(self.pr.root_body, pelvis).configure("pelvis", "hard", 1.0)
         solver.add_regularization_task(1e-6)
+        if tilt is not None:
+            # turn the sole about its ankle in small steps (the hard sole task follows), the
+            # CoM held where it is
+            target = tilted_sole_pose(humanoid, foot, tilt)
+            log = pin.log3(np.asarray(tilt, float))
+            n = max(1, int(np.ceil(np.linalg.norm(log) / np.radians(1.0))))
+            hold = self.pr.com()
+            for k in range(1, n + 1):
+                step = tilted_sole_pose(humanoid, foot, pin.exp3((k / n) * log))
+                sole_task.T_world_frame = self.pr.link_target(foot, step)
+                self.ik.iterate(hold, 5, 0.0)
+            sole_task.T_world_frame = self.pr.link_target(foot, target)
+            self.ik.iterate(hold, 50, 0.0)
+            self.q0 = self.pr.q
+        self.center = self.pr.com()
+        self.anchor_points: list[np.ndarray] = [self.center]
+        self.anchor_q: list[np.ndarray] = [self.q0.copy()]
 
     def ray_length(self, direction: np.ndarray, max_length: float = 1.0) -> float:
         """Reachable length along ``center + t direction`` by IK continuation (1 mm resolution).
@@ -152,11 +185,12 @@ def _generate_one_foot(
     placo_robot: PlacoRobot,
     progress: bool,
     max_rounds: int = 40,
+    tilt: np.ndarray | None = None,
 ) -> FootCoMRegion:
     from scipy.spatial import ConvexHull
     from tqdm import tqdm
 
-    explorer = _FootExplorer(humanoid, foot, placo_robot)
+    explorer = _FootExplorer(humanoid, foot, placo_robot, tilt)
     center = explorer.center
     directions = ray_directions()
     bar = tqdm(
@@ -255,6 +289,7 @@ def _generate_one_foot(
             "volume_m3": hull_volume(vertices),
             "failed_points": failed_points,
         },
+        tilt=None if tilt is None else np.asarray(tilt, float).copy(),
     )
     if not region.contains(center):
         raise GeometryError(
@@ -301,4 +336,49 @@ def generate_foot_regions(
     }
 
 
+#: Random interior points checked by IK for a tilted sole's polytope (:func:`tilted_foot_region`),
+#: as many as for the flat ones: with 100, G1's polytopes on 3 deg rolled blocks kept 10-30 %
+#: more volume than the flat ones and whole-body IK missed 10 % of a single support's points at
+#: its outer edge (ankle and hip roll at their limits); with 300 it reaches every point.
+TILTED_N_SAMPLES = DEFAULT_N_SAMPLES
 
+
+def tilted_foot_region(
+    humanoid: Humanoid,
+    foot: str,
+    tilt,
+    seed: int = 0,
+    n_samples: int = TILTED_N_SAMPLES,
+    margin: float = DEFAULT_MARGIN,
+    placo_robot: PlacoRobot | None = None,
+) -> FootCoMRegion:
+    """The per-foot CoM polytope of a sole tilted by ``tilt`` about its ankle (about a second).
+
+    As :func:`generate_foot_regions` (26 IK rays, hull shrunk until the check points are reached,
+    erosion by ``margin``), but with the sole turned by ``tilt`` about its ankle from the flat
+    sole at the origin (:func:`tilted_sole_pose`) and the pelvis upright: the ankle takes the
+    tilt and has that much less range left. The result is expressed in the flat sole's frame and
+    placed on the tilted contact by :func:`~wholebody_cwc.regions.derived.upright_pose`.
+
+    Args:
+        humanoid: The robot.
+        foot: ``"left"`` or ``"right"``.
+        tilt: (3, 3) rotation of the sole in its heading frame (``R_yaw^T R``, see
+            :func:`~wholebody_cwc.regions.derived.sole_tilt`).
+        seed: Seed of the random check points.
+        n_samples: Random interior points checked by IK.
+        margin: Inward offset of every facet after shrinking [m].
+        placo_robot: A PlaCo robot of ``humanoid`` to reuse (built if None).
+
+    Raises:
+        GeometryError: the nominal CoM is out of reach with the sole at that tilt.
+    """
+    if foot not in FEET:
+        raise InvalidInputError(f"foot = {foot!r}; expected one of {', '.join(FEET)}.")
+    tilt = np.asarray(tilt, float)
+    if tilt.shape != (3, 3) or not np.allclose(tilt @ tilt.T, np.eye(3), atol=1e-9):
+        raise InvalidInputError(f"tilt = {tilt.tolist()}; expected a 3x3 rotation matrix.")
+    placo_robot = placo_robot or PlacoRobot(humanoid)
+    return _generate_one_foot(
+        humanoid, foot, int(seed), int(n_samples), float(margin), placo_robot, False, tilt=tilt
+    )

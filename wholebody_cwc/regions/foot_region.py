@@ -1,7 +1,8 @@
 """The per-foot kinematic CoM region (Sec. III-B, eq. 14).
 
-CoM positions [m] reachable with one sole flat at the origin, in that sole's frame, as produced
-by :mod:`wholebody_cwc.regions.exploration` and cached by :mod:`wholebody_cwc.regions.cache`.
+CoM positions [m] reachable with one sole flat at the origin (or tilted about its ankle), in that
+sole's frame, as produced by :mod:`wholebody_cwc.regions.exploration` and cached by
+:mod:`wholebody_cwc.regions.cache`.
 """
 
 from __future__ import annotations
@@ -19,6 +20,10 @@ class FootCoMRegion:
     """CoM positions reachable with one sole flat at the origin, in that sole's frame.
 
     The polytope is ``{s | A s <= b}`` with ``s`` the CoM in the sole frame (x forward, z up).
+    A region explored for a tilted sole (``tilt`` not None) holds the CoM positions reachable with
+    the sole turned by ``tilt`` about its ankle (the pelvis upright): it is expressed in the frame
+    of the *flat* sole at the origin, so it is placed on a tilted contact like the flat one
+    (:func:`~wholebody_cwc.regions.derived.upright_pose`).
 
     Attributes:
         robot: Robot name.
@@ -34,6 +39,8 @@ class FootCoMRegion:
         n_samples: Number of random interior points checked by IK.
         margin: Erosion applied after shrinking [m].
         stats: Generation statistics (IK solves, failures, time, volumes).
+        tilt: Rotation (3, 3) of the sole about its ankle during the exploration, in the
+            sole's heading frame (None: flat).
     """
 
     robot: str
@@ -49,6 +56,7 @@ class FootCoMRegion:
     n_samples: int
     margin: float
     stats: dict = field(default_factory=dict)
+    tilt: np.ndarray | None = None
 
     def contains(self, point, tolerance: float = 1e-9) -> bool:
         """Whether ``point`` (3,) in the sole frame [m] is inside the polytope."""
@@ -69,9 +77,15 @@ class FootCoMRegion:
         low, high = self.height_range
         checked = self.stats.get("points_checked", 0)
         failed = self.stats.get("points_failed", 0)
+        tilt = ""
+        if self.tilt is not None:
+            normal = np.asarray(self.tilt)[:, 2]
+            tilt = f" tilted {np.degrees(np.arccos(np.clip(normal[2], -1, 1))):.1f} deg " + (
+                f"(normal {np.round(normal, 3).tolist()})")
         return (
-            f"{self.robot} {self.foot} sole: {len(self.vertices)} vertices, {len(self.b)} facets, "
-            f"{self.volume * 1e3:.2f} L, CoM height {low:.3f}-{high:.3f} m, {checked} IK checks "
+            f"{self.robot} {self.foot} sole{tilt}: {len(self.vertices)} vertices, "
+            f"{len(self.b)} facets, {self.volume * 1e3:.2f} L, CoM height {low:.3f}-{high:.3f} m, "
+            f"{checked} IK checks "
             f"({failed} failed, shrunk away), seed {self.seed}, margin {self.margin * 1e3:.1f} mm"
         )
 
@@ -100,6 +114,7 @@ class FootCoMRegion:
             "n_samples": self.n_samples,
             "margin": self.margin,
             "stats": self.stats,
+            **({} if self.tilt is None else {"tilt": np.asarray(self.tilt).tolist()}),
         }
 
     @classmethod
@@ -114,6 +129,7 @@ class FootCoMRegion:
             n_samples=int(data["n_samples"]),
             margin=float(data["margin"]),
             stats=dict(data.get("stats", {})),
+            tilt=None if data.get("tilt") is None else np.array(data["tilt"], float),
             **kwargs,
         )
 
