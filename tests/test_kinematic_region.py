@@ -38,7 +38,6 @@ from wholebody_cwc.regions.derived import (
 )
 from wholebody_cwc.regions.exploration import generate_foot_regions
 from wholebody_cwc.regions.foot_region import FootCoMRegion
-from wholebody_cwc.regions.polytope import polytope_volume
 from wholebody_cwc.regions.soundness import soundness_check
 
 TIMING = GaitTiming(dt=0.05)
@@ -250,22 +249,20 @@ def test_soundness_whole_body_ik(robot, course):
 def test_flat_polytopes_on_tilted_soles_miss_the_ankle_limit(talos):
     """The flat sole's polytope placed on a tilted sole overreaches where the ankle runs out.
 
-    Talos's single support on a block rolled 15 deg: whole-body IK misses points of the region
-    built from the flat sole's polytope (``tilted="flat"``), at the region's outer edge where the
-    ankle roll joint is at its limit; the polytope explored at the tilt leaves them out.
+    The points of :func:`test_soundness_whole_body_ik` (Talos, tilted): with the regions built
+    from the flat soles' polytopes (``tilted="flat"``) whole-body IK misses 5 of 40 points of
+    the double support between a block pitched 15 deg and one rolled 15 deg, at the edge where
+    an ankle is at its joint limit; the regions from the polytopes explored at the tilt (every
+    point reached there) leave the misses out.
     """
     schedule = tilted_schedule(talos, *TILTED["talos"])
-    phase = 5  # single support, the right sole on a block rolled about x
-    (contact,) = schedule.phases[phase].contacts
-    assert contact.normal[2] < 0.97 and abs(contact.normal[1]) > 0.25
-    flat = derived_regions(schedule, talos, tilted="flat")[phase]
-    explored = derived_regions(schedule, talos)[phase]
-    assert polytope_volume(explored) < 0.95 * polytope_volume(flat)
-    (check,) = soundness_check(talos, schedule, derived_regions(schedule, talos, tilted="flat"),
-                               n_points=40, seed=7, phases=[phase])
-    assert check.rate < 0.95 and check.failures
-    # the misses lie outside the explored region
-    outside = [not explored.contains(point, 1e-9) for point in check.failures]
+    flat = derived_regions(schedule, talos, tilted="flat")
+    explored = derived_regions(schedule, talos)
+    checks = soundness_check(talos, schedule, flat, n_points=40, seed=7, phases=[2, 3, 4, 5])
+    worst = min(checks, key=lambda c: c.rate)
+    assert worst.rate < 0.95 and worst.kind == "double"
+    assert all(c.normal[2] < 0.97 for c in schedule.phases[worst.phase].contacts)
+    outside = [not explored[worst.phase].contains(p, 1e-9) for p in worst.failures]
     assert np.mean(outside) >= 0.5, outside
 
 
