@@ -314,3 +314,13 @@ def test_cwc_planner_solves_flat_walk_with_derived_regions(robot):
     assert plan.margin.min() > 0
     for knot in range(plan.n_knots):
         assert regions[plan.phase[knot]].contains(plan.r[knot], 1e-6)
+
+
+def test_too_steep_a_sole_is_named_before_planning(talos):
+    """A 30 deg rolled foothold: no tilted polytope; the error names the phase and the sole."""
+    left, right, _ = flat_walk_footsteps(talos, 1, 0.2)
+    steep = ContactSurface("steep", left.position + [0.2, 0.0, 0.05],
+                           rotation_about_axis([1, 0, 0], np.radians(30.0)), left.vertices, 1.0)
+    schedule = ContactSchedule.from_footsteps(left, right, [Footstep("left", steep)], TIMING)
+    with pytest.raises(GeometryError, match=r"phase 2 .*left sole on 'steep'.*ankle has no range"):
+        derived_regions(schedule, talos)

@@ -120,8 +120,18 @@ class _FootExplorer:
                 step = tilted_sole_pose(humanoid, foot, pin.exp3((k / n) * log))
                 sole_task.T_world_frame = self.pr.link_target(foot, step)
                 self.ik.iterate(hold, 5, 0.0)
-            sole_task.T_world_frame = self.pr.link_target(foot, target)
+            goal = self.pr.link_target(foot, target)
+            sole_task.T_world_frame = goal
             self.ik.iterate(hold, 50, 0.0)
+            reached = pin.SE3(self.pr.robot.get_T_world_frame(link))
+            error = float(np.max(np.abs(pin.log6(pin.SE3(goal).inverse() * reached))))
+            if error > 1e-6 or not self.pr.within_limits(self.pr.q):
+                angle = np.degrees(np.linalg.norm(log))
+                raise GeometryError(
+                    f"{humanoid.name} {foot} sole: the ankle cannot take a tilt of "
+                    f"{angle:.1f} deg with the pelvis upright (the sole stays {error:.2g} "
+                    "m/rad off its pose)"
+                )
             self.q0 = self.pr.q
         self.center = self.pr.com()
         self.anchor_points: list[np.ndarray] = [self.center]
@@ -205,6 +215,13 @@ def _generate_one_foot(
         lengths[k] = explorer.ray_length(direction)
         bar.update(1)
     if np.any(lengths <= margin):
+        if tilt is not None:
+            angle = np.degrees(np.arccos(np.clip(np.asarray(tilt)[2, 2], -1.0, 1.0)))
+            raise GeometryError(
+                f"{humanoid.name} {foot} sole tilted {angle:.1f} deg: with the pelvis upright "
+                "the CoM can hardly move from where it is (ray lengths "
+                f"{np.round(lengths, 3).tolist()} m): the ankle has no range left"
+            )
         raise GeometryError(
             f"{humanoid.name} {foot} sole: the nominal CoM is at the edge of the reachable set "
             f"(ray lengths {np.round(lengths, 3).tolist()} m); check the nominal posture."
