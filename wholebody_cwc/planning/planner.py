@@ -335,7 +335,6 @@ class CwcPlanner:
             return kinematic
         regions = []
         plain = gait_boxes(self.schedule, nominal_com_height)
-        flat = None  # the flat soles' polytopes, derived if a phase needs them
 
         def at_rest(index, gated):
             return (gated is not None
@@ -348,10 +347,10 @@ class CwcPlanner:
             if not at_rest(index, gated) and any(
                 c.normal[2] < 1 - 1e-9 for c in self.schedule.phases[index].contacts
             ):
-                if flat is None:
-                    flat = derived_regions(self.schedule, self.robot, tilted="flat")
-                flat_box = gait_boxes(self.schedule, nominal_com_height, flat)[index]
-                gated = _intersect(flat[index], flat_box)
+                alone = ContactSchedule.from_phases([self.schedule.phases[index]], 1.0)
+                (flat,) = derived_regions(alone, self.robot, tilted="flat")
+                (flat_box,) = gait_boxes(alone, nominal_com_height, [flat])
+                gated = _intersect(flat, flat_box)
                 if at_rest(index, gated):
                     self.region_notes.append(
                         f"phase {index}: flat soles' polytopes (the ones explored at the "
