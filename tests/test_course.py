@@ -119,7 +119,7 @@ def test_derived_regions_on_tilted_soles_are_reachable(talos):
     phases = [3, 4, 6]  # single and double supports on 15 deg blocks
     assert all(any(c.normal[2] < 0.99 for c in schedule.phases[k].contacts) for k in phases)
     checks = soundness_check(talos, schedule, planner.regions, n_points=20, phases=phases)
-    assert np.mean([c.rate for c in checks]) >= 0.9
+    assert all(c.rate >= 0.95 for c in checks), [(c.phase, c.rate) for c in checks]
 
 
 def test_a_stance_out_of_reach_is_named_before_planning(tmp_path, talos):
