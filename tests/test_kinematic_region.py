@@ -239,13 +239,57 @@ def test_soundness_whole_body_ik(robot, course):
     if course == "tilted":
         assert {("double", True), ("single", True)} <= kinds
     for result in results:
-        # flat: every phase >= 95 %; tilted stances (the polytope placed upright, the ankle
-        # taking the tilt): >= 95 % over the phases, >= 85 % each (Talos's roll/pitch double
-        # support on 15 deg blocks: 87.5 %; docs/com_regions.md)
-        assert result.rate >= (0.95 if course == "flat" else 0.85), (
-            result.phase, result.rate, result.failures[:3])
+        # every phase >= 95 %, tilted stances included (their soles' polytopes explored at the
+        # tilt; with the flat soles' polytopes Talos's roll/pitch double support on 15 deg
+        # blocks reached 87.5 %, docs/com_regions.md)
+        assert result.rate >= 0.95, (result.phase, result.rate, result.failures[:3])
         assert result.max_error < 1e-3
-    assert np.mean([r.rate for r in results]) >= 0.95
+
+
+def test_flat_polytopes_on_tilted_soles_miss_the_ankle_limit(talos):
+    """The flat sole's polytope placed on a tilted sole overreaches where the ankle runs out.
+
+    The points of :func:`test_soundness_whole_body_ik` (Talos, tilted): with the regions built
+    from the flat soles' polytopes (``tilted="flat"``) whole-body IK misses 5 of 40 points of
+    the double support between a block pitched 15 deg and one rolled 15 deg, at the edge where
+    an ankle is at its joint limit; the regions from the polytopes explored at the tilt (every
+    point reached there) leave the misses out.
+    """
+    schedule = tilted_schedule(talos, *TILTED["talos"])
+    flat = derived_regions(schedule, talos, tilted="flat")
+    explored = derived_regions(schedule, talos)
+    checks = soundness_check(talos, schedule, flat, n_points=40, seed=7, phases=[2, 3, 4, 5])
+    worst = min(checks, key=lambda c: c.rate)
+    assert worst.rate < 0.95 and worst.kind == "double"
+    assert all(c.normal[2] < 0.97 for c in schedule.phases[worst.phase].contacts)
+    outside = [not explored[worst.phase].contains(p, 1e-9) for p in worst.failures]
+    assert np.mean(outside) >= 0.5, outside
+
+
+def test_tilted_polytopes_cache_and_exploration(talos):
+    """The cached tilted polytopes are what exploration gives; a new tilt is explored once."""
+    from wholebody_cwc.regions.cache import load_tilted_foot_regions
+    from wholebody_cwc.regions.derived import sole_tilt
+    from wholebody_cwc.regions.exploration import tilted_foot_region
+
+    cached = load_tilted_foot_regions(talos)
+    assert len(cached) >= 8 and all(r.tilt is not None for r in cached)
+    first = cached[0]
+    fresh = tilted_foot_region(talos, first.foot, first.tilt, seed=first.seed,
+                               n_samples=first.n_samples, margin=first.margin)
+    for key in ("A", "b", "vertices", "center", "radii"):
+        np.testing.assert_allclose(getattr(fresh, key), getattr(first, key), atol=1e-7,
+                                   err_msg=key)
+    # a 5 deg roll (not in the cache): explored once, shared by the phases that stand on it
+    schedule = tilted_schedule(talos, 5.0, 0.2, 0.0)
+    extra: list = []
+    derived_regions(schedule, talos, tilted_regions=extra)
+    tilts = [(f, sole_tilt(c.rotation)) for p in schedule.phases
+             for f, c in zip(p.feet, p.contacts, strict=True) if c.normal[2] < 1 - 1e-9]
+    assert len(extra) == len({(f, tuple(np.round(t, 9).ravel())) for f, t in tilts}) == 3
+    again = list(extra)
+    derived_regions(schedule, talos, tilted_regions=again)
+    assert len(again) == 3  # nothing explored the second time
 
 
 def test_sample_in_polytope_is_inside(rng):
@@ -270,3 +314,13 @@ def test_cwc_planner_solves_flat_walk_with_derived_regions(robot):
     assert plan.margin.min() > 0
     for knot in range(plan.n_knots):
         assert regions[plan.phase[knot]].contains(plan.r[knot], 1e-6)
+
+
+def test_too_steep_a_sole_is_named_before_planning(talos):
+    """A 30 deg rolled foothold: no tilted polytope; the error names the phase and the sole."""
+    left, right, _ = flat_walk_footsteps(talos, 1, 0.2)
+    steep = ContactSurface("steep", left.position + [0.2, 0.0, 0.05],
+                           rotation_about_axis([1, 0, 0], np.radians(30.0)), left.vertices, 1.0)
+    schedule = ContactSchedule.from_footsteps(left, right, [Footstep("left", steep)], TIMING)
+    with pytest.raises(GeometryError, match=r"phase 2 .*left sole on 'steep'.*ankle has no range"):
+        derived_regions(schedule, talos)
