@@ -30,12 +30,11 @@ PLANNERS = ("cwc", "zmp")
 DEFAULT_FLAT_STEPS = 6
 #: Files a walk writes into its output folder (an earlier walk's files not written again are
 #: removed when a walk commits, e.g. ``walk.html`` after ``--no-html``).
-#: c_k of the walk's robust plans: with the momentum-consistent pass, the plan's k̇ is what the
-#: whole body can follow at the touchdowns (whole-body margin on Talos's flat walk 43 against
-#: 4.5 with c_k = 0; docs/whole_body.md).
+#: c_k of the walk's momentum re-plans (the linearized k̇_G's change): the plan's k̇ is then one
+#: the whole body can follow at the touchdowns (docs/whole_body.md).
 WALK_MOMENTUM_RATE_CHANGE = 0.1
-#: c_s of the walk's robust plans: with the momentum-consistent pass it holds the plan's k_G to
-#: the momentum the body makes by itself (docs/whole_body.md).
+#: c_s of the walk's momentum re-plans: holds the plan's k_G to the momentum the body makes by
+#: itself (docs/whole_body.md).
 WALK_MOMENTUM_WEIGHT = 30.0
 #: Momentum-task weight of the tracker on ZMP plans (TrackingWeights.momentum is 5e5).
 ZMP_MOMENTUM_WEIGHT = 5e4
@@ -311,15 +310,17 @@ def _overlay(result_plan, terrain, evaluation, motion):
 def walk_plan_weights(objective: str = "robust", momentum_passes: int = 1):
     """The walk's CWC weights: ``(first plan, momentum re-plans)`` (:class:`CwcWeights`).
 
-    With the robust objective and momentum passes, the first plan smooths the linearized k̇_G
-    (c_k = :data:`WALK_MOMENTUM_RATE_CHANGE`) and the re-plans also weigh the momentum term by
-    :data:`WALK_MOMENTUM_WEIGHT`; otherwise both are ``CwcWeights.defaults(objective)``.
+    The first plan is the default robust one (its smallest margin is then the re-plans' floor,
+    so the walk keeps the margins of docs/formulation.md's table); with the robust objective
+    the momentum re-plans also smooth the linearized k̇_G (c_k =
+    :data:`WALK_MOMENTUM_RATE_CHANGE`) and weigh the momentum term by
+    :data:`WALK_MOMENTUM_WEIGHT`. Otherwise both are ``CwcWeights.defaults(objective)``.
     """
     weights = CwcWeights.defaults(objective)
     if objective != "robust" or not momentum_passes:
         return weights, weights
-    weights = replace(weights, momentum_rate_change=WALK_MOMENTUM_RATE_CHANGE)
-    return weights, replace(weights, momentum=WALK_MOMENTUM_WEIGHT)
+    return weights, replace(weights, momentum_rate_change=WALK_MOMENTUM_RATE_CHANGE,
+                            momentum=WALK_MOMENTUM_WEIGHT)
 
 
 def run_walk(
@@ -365,9 +366,10 @@ def run_walk(
         momentum_passes: CWC re-plans about the momentum the body makes by itself
             (:func:`~wholebody_cwc.momentum_consistent_plan`; 0: the plain plan, whose k_G the
             whole body does not realize). With ``objective="robust"`` the walk's plans also
-            smooth k̇_G (``momentum_rate_change`` = :data:`WALK_MOMENTUM_RATE_CHANGE`) and the
-            re-plans weigh the momentum term more (``momentum`` =
-            :data:`WALK_MOMENTUM_WEIGHT`), keeping the first plan's smallest margin as a floor.
+            the re-plans smooth k̇_G (``momentum_rate_change`` =
+            :data:`WALK_MOMENTUM_RATE_CHANGE`) and weigh the momentum term more (``momentum`` =
+            :data:`WALK_MOMENTUM_WEIGHT`), keeping the first plan's smallest margin as a floor
+            (:func:`walk_plan_weights`).
         out: Output folder, or None to write nothing.
         html: Write the Meshcat animation (loads meshes, the slowest stage).
         progress: Progress bar over the tracking.
