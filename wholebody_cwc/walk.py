@@ -414,7 +414,7 @@ def run_walk(
     def lap(name: str) -> None:
         nonlocal clock
         now = time.perf_counter()
-        times[name] = now - clock
+        times[name] = times.get(name, 0.0) + now - clock
         clock = now
 
     humanoid = robot if isinstance(robot, Humanoid) else Humanoid.from_name(robot)
@@ -454,11 +454,15 @@ def run_walk(
         if not cwc.regions[-1].contains(final_com, 0.0):
             final_com = None  # outside the last phase's region: left free
         weights, replan_weights = walk_plan_weights(objective, momentum_passes)
-        plan = momentum_consistent_plan(
-            cwc, humanoid, BoundaryConditions(initial_com=initial_com, final_com=final_com),
-            weights=weights, solver=solver, passes=momentum_passes,
-            replan_weights=replan_weights,
-        )
+        boundary = BoundaryConditions(initial_com=initial_com, final_com=final_com)
+        plan = cwc.plan(boundary, weights=weights, solver=solver)
+        if momentum_passes:
+            lap("solve")
+            plan = momentum_consistent_plan(
+                cwc, humanoid, boundary, weights=weights, solver=solver, passes=momentum_passes,
+                replan_weights=replan_weights, first_plan=plan,
+            )
+            lap("momentum re-plan")
         warnings = cwc.low_margin_warnings(plan, warn_margin)
     else:
         plan = plan_zmp(

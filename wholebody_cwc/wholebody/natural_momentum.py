@@ -72,7 +72,8 @@ def natural_momentum(humanoid, plan, rate_hz=None, weights=None, swing=None) -> 
 
 def momentum_consistent_plan(planner, humanoid, boundary=None, weights=None, solver=None,
                              passes: int = 1, rate_hz=None, tracking_weights=None,
-                             swing=None, linearize: bool = True, replan_weights=None):
+                             swing=None, linearize: bool = True, replan_weights=None,
+                             first_plan=None):
     """Plan, then re-plan about the natural momentum of the plan's motion (module docstring).
 
     Args:
@@ -89,6 +90,8 @@ def momentum_consistent_plan(planner, humanoid, boundary=None, weights=None, sol
         replan_weights: Objective weights of the re-plans (None: ``weights``), e.g. a larger
             ``momentum`` c_s to hold k_G to the natural momentum; the first plan keeps
             ``weights``, and each re-plan keeps the previous plan's smallest margin as a floor.
+        first_plan: The plan of ``planner.plan(boundary, weights=weights, solver=solver)`` if
+            it was made already (None: made here).
         linearize: Bound k_G linearized at the previous pass's CoM and velocity (tight) instead
             of eq. 18's vertex bound over the region (loose by up to ``m |r - v| |ṙ|``, 3-4
             kg m²/s on a walk: too loose to hold the plan's k_G to the reference).
@@ -106,7 +109,8 @@ def momentum_consistent_plan(planner, humanoid, boundary=None, weights=None, sol
             f"passes = {passes!r}; expected a whole number >= 0 of momentum re-plans "
             "(0: the plain CWC plan, 1: the default)."
         )
-    plan = planner.plan(boundary, weights=weights, solver=solver)
+    plan = first_plan if first_plan is not None else planner.plan(
+        boundary, weights=weights, solver=solver)
     for _ in range(int(passes)):
         reference = natural_momentum(humanoid, plan, rate_hz, tracking_weights, swing)
         linearization = (plan.r, plan.rd) if linearize else None
