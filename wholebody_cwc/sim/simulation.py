@@ -1,0 +1,471 @@
+"""Execute a tracked walk in MuJoCo with the inverse-dynamics controller, and judge it.
+
+:func:`simulate` steps MuJoCo at ``dt`` (1 ms) and runs :class:`~.controller.ControllerQP` every
+``control_period`` (1 ms) on the measured state (MuJoCo → Pinocchio through the
+:class:`~.state_map.StateMap`). The contact switches follow the plan's schedule
+(:func:`~wholebody_cwc.wholebody.foot_schedule.foot_schedule`), with touchdown handled:
+
+* lift-off at the planned time (the feed-forward forces are already ~0 there);
+* **early contact**: a swing foot that touches the ground (normal force above
+  ``contact_threshold`` of the weight) in the last ``early_contact_fraction`` of its swing
+  becomes a stance foot at once (its forces are allowed, its pose held where it landed);
+* **late contact**: a foot not yet on the ground at its planned touchdown keeps its swing task,
+  its reference moving on along the surface normal at ``late_descent_speed`` until it touches;
+* the **impact** is absorbed by the stance task's damping (the sole's velocity → 0) and the
+  touchdown pose becomes the stance anchor (no pull back to the planned foothold).
+
+The judgement (:class:`SimulationResult`): the walk **fell** when the CoM drops
+``fall_drop`` below the plan's or strays ``fall_distance`` from it (the run stops there); the
+base and CoM deviations from the motion and plan, each stance's slip (the largest tangential
+displacement of the sole from its touchdown point), the peak torque ratio |τ| / τ_max, the peak
+friction ratio (|f_t| / f_n of each foot's resultant ground force, over μ) and the real-time
+factor (simulated time / wall time, controller included).
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from ..exceptions import InvalidInputError
+from ..wholebody.foot_schedule import FEET
+from .controller import ControllerGains, ControllerQP, FootContact
+from .model import DEFAULT_DT, SimModel, build_sim_model
+from .reference import WalkReference
+
+#: Keys of ``sim.npz`` (``t, q, v`` as in ``motion.npz``).
+SIM_NPZ_KEYS = ("t", "q", "v", "tau", "foot_force", "foot_active", "foot_touching", "com",
+                "joint_names", "robot")
+#: Bars of the issue (docs/physics.md): stance slip [m], CoM deviation [m].
+SLIP_BAR = 0.005
+COM_BAR = 0.03
+
+
+@dataclass(frozen=True)
+class Push:
+    """An external push on the robot's root body (a constant force over ``duration``).
+
+    Attributes:
+        time: Start [s].
+        impulse: Impulse [N s] (3,), world axes (``force = impulse / duration``).
+        duration: Duration [s].
+    """
+
+    time: float
+    impulse: tuple
+    duration: float = 0.1
+
+    def __post_init__(self) -> None:
+        """Validate."""
+        impulse = np.asarray(self.impulse, float)
+        if impulse.shape != (3,) or not np.all(np.isfinite(impulse)):
+            raise InvalidInputError(f"Push.impulse = {self.impulse!r}; expected 3 numbers [N s].")
+        if not (np.isfinite(self.duration) and self.duration > 0 and np.isfinite(self.time)):
+            raise InvalidInputError(
+                f"Push time {self.time!r} s, duration {self.duration!r} s; expected finite "
+                "values and a duration > 0."
+            )
+        object.__setattr__(self, "impulse", tuple(float(x) for x in impulse))
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """How to simulate (times [s], fractions [-], speeds [m/s], lengths [m]).
+
+    Attributes:
+        dt: MuJoCo time step.
+        control_period: Controller period (a multiple of ``dt``; 1 ms: 1 kHz).
+        record_period: Sampling of ``sim.npz`` (a multiple of ``dt``).
+        friction_scale: Factor on the ground's μ (the controller keeps the plan's μ).
+        gains: The controller's :class:`~.controller.ControllerGains`.
+        pushes: External :class:`Push` es.
+        early_contact_fraction: Final fraction of a swing in which a touch counts as touchdown.
+        contact_threshold: Normal force, as a fraction of the weight, that counts as a touch.
+        late_descent_speed: Speed of a late foot's reference along the normal [m/s].
+        fall_drop: CoM height below the plan's that counts as a fall [m].
+        fall_distance: CoM distance from the plan's that counts as a fall [m].
+        duration: Simulated time (None: the motion's duration) [s].
+        settle_time: Time the robot stands at the motion's first sample before the clock
+            starts (the soles sink into MuJoCo's soft contact, ~1 mm) [s].
+    """
+
+    dt: float = DEFAULT_DT
+    control_period: float = DEFAULT_DT
+    record_period: float = 0.01
+    friction_scale: float = 1.0
+    gains: ControllerGains = field(default_factory=ControllerGains)
+    pushes: tuple = ()
+    early_contact_fraction: float = 0.3
+    contact_threshold: float = 0.02
+    late_descent_speed: float = 0.2
+    fall_drop: float = 0.25
+    fall_distance: float = 0.3
+    duration: float | None = None
+    settle_time: float = 0.2
+
+    def steps(self, period: float, name: str) -> int:
+        """``period / dt`` as a whole number of steps (>= 1)."""
+        n = int(round(period / self.dt))
+        if n < 1 or abs(n * self.dt - period) > 1e-9:
+            raise InvalidInputError(
+                f"{name} = {period!r} s is not a whole multiple of dt = {self.dt} s."
+            )
+        return n
+
+
+@dataclass
+class SimulationResult:
+    """A simulated walk: its trajectory (``sim.npz``) and its judgement (``sim.json``).
+
+    Attributes:
+        robot: Robot name.
+        joint_names: Actuated joints, in ``q[7:]`` order.
+        t: Sample times [s] (M,).
+        q: Configurations (M, nq), Pinocchio layout (as ``motion.npz``).
+        v: Velocities (M, nv), Pinocchio layout.
+        tau: Applied joint torques [N m] (M, nv - 6), Pinocchio order.
+        foot_force: Ground force on each foot [N] (M, 2, 3), world axes.
+        foot_active: The controller's stance flag of each foot (M, 2).
+        foot_touching: Whether each foot touches the ground (M, 2).
+        com: Simulated CoM [m] (M, 3).
+        metrics: The judgement (see :meth:`as_dict`).
+    """
+
+    robot: str
+    joint_names: list
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    tau: np.ndarray
+    foot_force: np.ndarray
+    foot_active: np.ndarray
+    foot_touching: np.ndarray
+    com: np.ndarray
+    metrics: dict
+
+    @property
+    def fell(self) -> bool:
+        """Whether the robot fell."""
+        return bool(self.metrics["fell"])
+
+    @property
+    def success(self) -> bool:
+        """No fall, stance slip <= 5 mm, CoM within 3 cm of the plan, torques within limits."""
+        m = self.metrics
+        return (not m["fell"] and m["stance_slip_max_m"] <= SLIP_BAR
+                and m["com_deviation_max_m"] <= COM_BAR and m["torque_ratio_max"] <= 1.0 + 1e-9)
+
+    def verdict(self) -> str:
+        """One line: walked or fell, with the worst numbers."""
+        m = self.metrics
+        head = (f"FELL at {m['fall_time_s']:.2f} s" if m["fell"] else
+                "walked" if self.success else "walked, bars missed")
+        return (
+            f"simulation ({self.robot}, MuJoCo): {head}; CoM dev. max "
+            f"{m['com_deviation_max_m'] * 1e3:.1f} mm, base dev. max "
+            f"{m['base_deviation_max_m'] * 1e3:.1f} mm, stance slip max "
+            f"{m['stance_slip_max_m'] * 1e3:.2f} mm, torque {m['torque_ratio_max']:.2f}x limit, "
+            f"friction {m['friction_ratio_max']:.2f} of mu, {m['real_time_factor']:.2f}x real time"
+        )
+
+    def as_dict(self) -> dict:
+        """The judgement, JSON-ready (``sim.json``)."""
+        return {"robot": self.robot, "success": self.success, **self.metrics}
+
+    def save(self, npz_path, json_path=None) -> None:
+        """Write ``sim.npz`` (and ``sim.json``) atomically."""
+        from ..fileio import atomic_path, atomic_write, dumps_json, provenance
+
+        with atomic_path(npz_path) as temporary, open(temporary, "wb") as handle:
+            np.savez(
+                handle, t=self.t, q=self.q, v=self.v, tau=self.tau, foot_force=self.foot_force,
+                foot_active=self.foot_active, foot_touching=self.foot_touching, com=self.com,
+                joint_names=np.array(self.joint_names, dtype=str),
+                robot=np.array(self.robot, dtype=str),
+                provenance=np.array(dumps_json(provenance(), indent=None), dtype=str),
+            )
+        if json_path is not None:
+            atomic_write(json_path, dumps_json(self.as_dict()) + "\n")
+
+
+class _FootState:
+    """The contact state machine of one foot (module docstring)."""
+
+    def __init__(self, foot: str, schedule, pose, contact_threshold: float):
+        self.foot = foot
+        self.schedule = schedule
+        self.active = True
+        hold = schedule.footholds[foot][0]
+        self.hold = hold
+        self.anchor_position = pose.translation.copy()
+        self.anchor_rotation = pose.rotation.copy()
+        self.threshold = contact_threshold
+        self.slip = 0.0
+        self.slips: list[float] = []
+        self.late = 0.0
+        self.early = 0.0
+        self._mu_value = 1.0
+
+    def _swing_at(self, time: float):
+        for swing in self.schedule.swings:
+            if swing.foot == self.foot and swing.start - 1e-9 <= time <= swing.end + 1e-9:
+                return swing
+        return None
+
+    def update(self, time: float, pose, normal_force: float, fraction: float) -> None:
+        planned = self.schedule.foothold_at(self.foot, time)
+        touching = normal_force > self.threshold
+        if self.active:
+            if time > self.hold.end + 1e-9:
+                self.active = False  # planned lift-off
+                self.slips.append(self.slip)
+            return
+        target = planned
+        if target is None:
+            swing = self._swing_at(time)
+            if swing is None or not touching:
+                return
+            if time < swing.end - fraction * swing.duration:
+                return  # a scuff early in the swing
+            target = swing.touch_down
+            self.early = max(self.early, swing.end - time)
+        elif not touching:
+            self.late = max(self.late, time - target.start)
+            return
+        self.active = True
+        self.hold = target
+        self.anchor_position = pose.translation.copy()
+        self.anchor_rotation = pose.rotation.copy()
+        self.slip = 0.0
+
+    def contact(self) -> FootContact:
+        rotation = self.hold.rotation
+        return FootContact(self.active, rotation[:, 2], rotation[:, :2].T,
+                           float(self._mu()), self.anchor_position, self.anchor_rotation)
+
+    def _mu(self) -> float:
+        return self._mu_value
+
+    def track_slip(self, pose) -> None:
+        if self.active:
+            normal = self.hold.rotation[:, 2]
+            d = pose.translation - self.anchor_position
+            self.slip = max(self.slip, float(np.linalg.norm(d - (d @ normal) * normal)))
+
+
+def _foot_mu(plan) -> dict:
+    """μ of every contact name of the plan."""
+    return {c["name"]: float(c["mu"]) for phase in plan.phases for c in phase["contacts"]}
+
+
+def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
+             settings: SimulationSettings | None = None, progress: bool = False,
+             sim_model: SimModel | None = None) -> SimulationResult:
+    """Simulate the walk ``motion`` (realizing ``plan``) in MuJoCo; see the module docstring.
+
+    Args:
+        humanoid: The :class:`~wholebody_cwc.Humanoid`.
+        plan: The :class:`~wholebody_cwc.CentroidalPlan`.
+        motion: The :class:`~wholebody_cwc.WholeBodyMotion` (the whole-body tracker's output).
+        boxes: The terrain as :class:`~.model.GroundBox` es (None: flat floor at z = 0).
+        dynamics: The motion's :class:`~wholebody_cwc.wholebody.dynamics.MotionDynamics`
+            (None: computed).
+        settings: :class:`SimulationSettings`.
+        progress: Show a progress bar.
+        sim_model: A model already built (must match ``settings.dt`` and friction).
+
+    Returns:
+        The :class:`SimulationResult`.
+
+    Raises:
+        InvalidInputError: mismatched robot, motion and plan, or bad settings.
+    """
+    import mujoco
+    import pinocchio as pin
+
+    settings = settings or SimulationSettings()
+    control_every = settings.steps(settings.control_period, "control_period")
+    record_every = settings.steps(settings.record_period, "record_period")
+    if not 0 < settings.friction_scale:
+        raise InvalidInputError(f"friction_scale = {settings.friction_scale}; expected > 0.")
+    reference = WalkReference(humanoid, plan, motion, dynamics)
+    model_sim = sim_model or build_sim_model(humanoid, boxes, settings.dt,
+                                             settings.friction_scale)
+    mj, smap = model_sim.model, model_sim.state_map
+    data = model_sim.make_data(motion.q[0], motion.v[0])
+    controller = ControllerQP(humanoid, reference.torso, settings.gains)
+    pmodel, pdata = controller.model, controller.data
+    pin.framesForwardKinematics(pmodel, pdata, motion.q[0])
+    mus = _foot_mu(plan)
+    feet = []
+    for i, foot in enumerate(FEET):
+        state = _FootState(foot, reference.schedule, pdata.oMf[controller.sole_ids[i]],
+                           settings.contact_threshold * controller.weight)
+        feet.append(state)
+    geom_foot = {}
+    for i, foot in enumerate(FEET):
+        for g in model_sim.foot_geoms[foot]:
+            geom_foot[g] = i
+    actuator_index = model_sim.actuator_joints - 6
+    effort = model_sim.effort_limit
+    duration = reference.duration if settings.duration is None else float(settings.duration)
+    n_settle = int(round(settings.settle_time / settings.dt))
+    n_steps = int(round(duration / settings.dt))
+    t0 = float(motion.t[0])
+    weight = controller.weight
+
+    records = {key: [] for key in ("t", "q", "v", "tau", "foot_force", "foot_active",
+                                   "foot_touching", "com")}
+    com_dev = base_dev = 0.0
+    com_dev_time = 0.0
+    torque_ratio = friction_ratio = 0.0
+    fell, fall_time = False, None
+    statuses: dict[str, int] = {}
+    iterations = 0
+    force6 = np.zeros(6)
+    tau = np.zeros(humanoid.nv - 6)
+    push_body = model_sim.root_body
+
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_steps, desc=f"simulation ({humanoid.name})", unit="ms",
+                   leave=False, mininterval=0.5)
+    wall = _time.perf_counter()
+    for step in range(-n_settle, n_steps + 1):
+        t = t0 + max(step, 0) * settings.dt
+        # ---- ground forces on the feet
+        foot_force = np.zeros((2, 3))
+        touching = [False, False]
+        for c in range(data.ncon):
+            contact = data.contact[c]
+            g1, g2 = int(contact.geom[0]), int(contact.geom[1])
+            if g1 in geom_foot:
+                foot, sign = geom_foot[g1], -1.0
+            elif g2 in geom_foot:
+                foot, sign = geom_foot[g2], 1.0
+            else:
+                continue
+            mujoco.mj_contactForce(mj, data, c, force6)
+            frame = contact.frame.reshape(3, 3)
+            foot_force[foot] += sign * (frame.T @ force6[:3])
+        q, v = smap.to_pinocchio(data.qpos, data.qvel)
+        ref = reference.at(t)
+        if step % control_every == 0:
+            pin.framesForwardKinematics(pmodel, pdata, q)
+            for i, state in enumerate(feet):
+                pose = pdata.oMf[controller.sole_ids[i]]
+                normal_force = float(foot_force[i] @ state.hold.rotation[:, 2])
+                touching[i] = normal_force > state.threshold
+                state.update(t, pose, normal_force, settings.early_contact_fraction)
+                state._mu_value = mus.get(state.hold.name, 1.0)
+                state.track_slip(pose)
+            ref = _late_reference(ref, feet, t, settings.late_descent_speed)
+            out = controller.step(q, v, ref, [state.contact() for state in feet])
+            tau = out.tau
+            statuses[out.status] = statuses.get(out.status, 0) + 1
+            iterations += out.iterations
+            data.ctrl[:] = tau[actuator_index]
+            com = pdata.com[0].copy()
+            deviation = float(np.linalg.norm(com - ref.com))
+            if deviation > com_dev:
+                com_dev, com_dev_time = deviation, t
+            base_dev = max(base_dev, float(np.linalg.norm(q[:3] - ref.base_position)))
+            for i, state in enumerate(feet):
+                normal = state.hold.rotation[:, 2]
+                fn = float(foot_force[i] @ normal)
+                if fn > 0.05 * weight:
+                    ft = float(np.linalg.norm(foot_force[i] - fn * normal))
+                    friction_ratio = max(friction_ratio, ft / fn / state._mu_value
+                                         / settings.friction_scale)
+            if com[2] < ref.com[2] - settings.fall_drop or deviation > settings.fall_distance:
+                fell, fall_time = True, t
+        if step >= 0 and (step % record_every == 0 or fell):
+            records["t"].append(t)
+            records["q"].append(q)
+            records["v"].append(v)
+            records["tau"].append(tau.copy())
+            records["foot_force"].append(foot_force)
+            records["foot_active"].append([s.active for s in feet])
+            records["foot_touching"].append(touching)
+            records["com"].append(pdata.com[0].copy())
+        if fell or step == n_steps:
+            break
+        if step < 0:
+            com_dev = base_dev = friction_ratio = 0.0
+            for state in feet:
+                state.slip = 0.0
+                state.anchor_position = pdata.oMf[controller.sole_ids[FEET.index(state.foot)]
+                                                  ].translation.copy()
+        # ---- pushes
+        data.xfrc_applied[push_body, :3] = 0.0
+        for push in settings.pushes:
+            if push.time <= t < push.time + push.duration:
+                data.xfrc_applied[push_body, :3] += np.asarray(push.impulse) / push.duration
+        mujoco.mj_step(mj, data)
+        torque_ratio = max(torque_ratio, float(np.max(np.abs(data.actuator_force) / effort)))
+        if bar is not None:
+            bar.update(1)
+    elapsed = _time.perf_counter() - wall
+    if bar is not None:
+        bar.close()
+    for state in feet:
+        if state.active:
+            state.slips.append(state.slip)
+    slips = {foot: max(state.slips, default=0.0) for foot, state in zip(FEET, feet, strict=True)}
+    simulated = records["t"][-1] - t0
+    metrics = {
+        "fell": fell,
+        "fall_time_s": fall_time,
+        "simulated_s": simulated,
+        "duration_s": duration,
+        "com_deviation_max_m": com_dev,
+        "com_deviation_time_s": com_dev_time,
+        "base_deviation_max_m": base_dev,
+        "stance_slip_max_m": max(slips.values()),
+        "stance_slip_m": slips,
+        "stance_slips_m": {foot: state.slips for foot, state in zip(FEET, feet, strict=True)},
+        "torque_ratio_max": torque_ratio,
+        "friction_ratio_max": friction_ratio,
+        "late_touchdown_max_s": max(state.late for state in feet),
+        "early_touchdown_max_s": max(state.early for state in feet),
+        "real_time_factor": simulated / elapsed if elapsed > 0 else float("inf"),
+        "wall_time_s": elapsed,
+        "settings": {**{k: v for k, v in asdict(settings).items() if k not in ("gains",
+                                                                              "pushes")},
+                     "pushes": [asdict(p) for p in settings.pushes],
+                     "gains": asdict(settings.gains)},
+        "controller": {"solver": "proxsuite.proxqp.dense (warm-started)",
+                       "solves": controller.solves, "iterations": iterations,
+                       "status_counts": statuses,
+                       "variables": controller.n, "equalities": controller.n_eq,
+                       "inequalities": controller.n_in},
+    }
+    return SimulationResult(
+        robot=humanoid.name, joint_names=list(motion.joint_names),
+        t=np.array(records["t"]), q=np.array(records["q"]), v=np.array(records["v"]),
+        tau=np.array(records["tau"]), foot_force=np.array(records["foot_force"]),
+        foot_active=np.array(records["foot_active"], bool),
+        foot_touching=np.array(records["foot_touching"], bool), com=np.array(records["com"]),
+        metrics=metrics,
+    )
+
+
+def _late_reference(ref, feet, time: float, speed: float):
+    """Move a late foot's reference on along its surface normal (into the ground)."""
+    for i, state in enumerate(feet):
+        if state.active:
+            continue
+        hold = state.schedule.foothold_at(state.foot, time)
+        if hold is None:
+            continue
+        normal = hold.rotation[:, 2]
+        late = time - hold.start
+        ref.sole_position[i] = hold.position - speed * late * normal
+        ref.sole_rotation[i] = hold.rotation
+        ref.sole_velocity[i] = np.r_[-speed * normal, 0.0, 0.0, 0.0]
+        ref.sole_acceleration[i] = 0.0
+    return ref
