@@ -56,6 +56,7 @@ from .exceptions import (  # noqa: E402
     PlanningError,
     RobotFileError,
     RobotNotFoundError,
+    SimulationError,
     SolverError,
     WholeBodyCwcError,
 )
@@ -146,6 +147,7 @@ __all__ = [
     "Scenario",
     "SelfCollisionChecker",
     "SelfCollisionReport",
+    "SimulationError",
     "SolverError",
     "SwingParameters",
     "Terrain",

@@ -1,4 +1,6 @@
-"""Command line: ``wholebody-cwc {walk,plan,compare,regions,info,bench}`` (default: ``walk``).
+"""Command line: ``wholebody-cwc {walk,simulate,plan,compare,regions,info,bench}``.
+
+Without a command: ``walk``.
 
 Exit codes: 0 success; 1 a file-system error (one line on stderr: what, where, what to do; the
 output paths are checked before any work); 2 a user error (bad option value, infeasible plan,
@@ -56,6 +58,16 @@ def _friction(text: str) -> float:
         raise argparse.ArgumentTypeError(
             f"{value} is outside 0 < mu <= 2 (rubber on concrete is about 1)"
         )
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{value} must be a finite number > 0")
     return value
 
 
@@ -156,6 +168,7 @@ def _walk(args) -> int:
         margin_floor=args.margin_floor or 0.0,
         footsteps=args.footsteps,
         command=["wholebody-cwc", *args.argv],
+        simulate=not args.no_sim,
     )
     print(result.summary())
     if args.live:
@@ -163,6 +176,46 @@ def _walk(args) -> int:
 
         show_live(result, host=args.host)
     return 0
+
+
+def _simulate(args) -> int:
+    from .sim.folder import simulate_folder
+    from .sim.simulation import Push, SimulationSettings
+
+    settings = SimulationSettings(
+        control_period=1.0 / args.control_rate,
+        friction_scale=args.friction_scale,
+        pushes=tuple(Push(time, impulse) for time, impulse in args.push or ()),
+    )
+    result = simulate_folder(args.dir, settings, progress=True)
+    print(result.verdict())
+    print(f"wrote {args.dir / 'sim.npz'}, {args.dir / 'sim.json'}")
+    return 0
+
+
+def _push(text: str):
+    try:
+        time, impulse = text.split(":")
+        values = [float(x) for x in impulse.split(",")]
+        time = float(time)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected TIME:IX,IY,IZ (seconds, then an impulse in N s, e.g. "
+            "1.9:0,20,0)"
+        ) from None
+    if len(values) != 3 or not all(math.isfinite(x) for x in (time, *values)):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected TIME:IX,IY,IZ (4 finite numbers)")
+    return time, tuple(values)
+
+
+def _control_rate(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if value not in (1000.0, 500.0):
+        raise argparse.ArgumentTypeError(f"{value:g} Hz; choose 1000 or 500")
+    return value
 
 
 def _regions(args) -> int:
@@ -300,6 +353,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     walk.add_argument("--no-html", action="store_true", help="skip the Meshcat animation")
     walk.add_argument(
+        "--no-sim", action="store_true",
+        help="skip the MuJoCo simulation of the motion (sim.npz, sim.json)",
+    )
+    walk.add_argument(
         "--live",
         action="store_true",
         help="then show the walk in a live Meshcat viewer until Enter is pressed",
@@ -310,6 +367,26 @@ def build_parser() -> argparse.ArgumentParser:
         help="address the --live viewer listens on (default 127.0.0.1: this machine only)",
     )
     walk.set_defaults(func=_walk)
+
+    simulate = sub.add_parser(
+        "simulate",
+        help="execute a walk's motion in MuJoCo (inverse-dynamics controller on ProxSuite)",
+    )
+    simulate.add_argument("dir", type=_path, metavar="DIR",
+                          help="output folder of `wholebody-cwc walk` (plan.json, motion.npz)")
+    simulate.add_argument(
+        "--control-rate", type=_control_rate, default=1000.0, metavar="HZ",
+        help="controller rate: 1000 or 500 Hz (default 1000; MuJoCo steps at 1 kHz)",
+    )
+    simulate.add_argument(
+        "--friction-scale", type=_positive_float, default=1.0, metavar="X",
+        help="multiply the ground's friction by X (the controller keeps the plan's mu)",
+    )
+    simulate.add_argument(
+        "--push", type=_push, action="append", metavar="TIME:IX,IY,IZ",
+        help="push the base with an impulse [N s] over 0.1 s from TIME [s] (repeatable)",
+    )
+    simulate.set_defaults(func=_simulate)
 
     plan = sub.add_parser("plan", help="plan a scenario, write the plan file")
     plan.add_argument(

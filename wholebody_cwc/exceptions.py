@@ -81,3 +81,11 @@ class OutputPathError(WholeBodyCwcError, OSError):
 
 class MotionFileError(InvalidInputError):
     """A whole-body motion file (``.npz``) is unreadable, corrupt or inconsistent."""
+
+
+class SimulationError(WholeBodyCwcError, RuntimeError):
+    """A physics simulation cannot run.
+
+    A folder that is not a walk's output, a model MuJoCo cannot build, or a controller QP
+    without a solution.
+    """

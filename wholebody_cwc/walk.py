@@ -29,7 +29,8 @@ PLANNERS = ("cwc", "zmp")
 DEFAULT_FLAT_STEPS = 6
 #: Files a walk writes into its output folder (an earlier walk's files not written again are
 #: removed when a walk commits, e.g. ``walk.html`` after ``--no-html``).
-WALK_FILES = ("plan.json", "motion.npz", "motion.csv", "walk.html", "figures/*.png")
+WALK_FILES = ("plan.json", "motion.npz", "motion.csv", "walk.html", "figures/*.png",
+              "terrain.json", "sim.npz", "sim.json")
 
 
 @dataclass
@@ -49,6 +50,8 @@ class WalkResult:
         warnings: Low-margin warnings of the plan (one line a phase; empty when none).
         dynamics: What the motion needs (momentum, wrench, own CWC margin, torques;
             :class:`~wholebody_cwc.wholebody.dynamics.MotionDynamics`), or None.
+        simulation: The motion executed in MuJoCo
+            (:class:`~wholebody_cwc.sim.simulation.SimulationResult`), or None.
     """
 
     robot: Humanoid
@@ -62,6 +65,7 @@ class WalkResult:
     stage_times: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)
     dynamics: object = None
+    simulation: object = None
 
     def summary(self) -> str:
         """Short text: knots, solve time, margin, friction, tracking errors, stage times."""
@@ -79,6 +83,7 @@ class WalkResult:
             f"{rep.stance_position_error_max * 1e3:.3f} mm / {rep.stance_angle_error_max:.3f} deg, "
             f"k_G RMS error {rep.momentum_error_rms:.3f} kg m^2/s",
             *([f"  whole-body {self.dynamics.summary_line()}"] if self.dynamics else []),
+            *([f"  {self.simulation.verdict()}"] if self.simulation else []),
             "  stages     " + ", ".join(f"{k} {v:.2f} s" for k, v in self.stage_times.items()),
         ]
         lines[3:3] = [f"  WARNING    low margin: {line}" for line in self.warnings]
@@ -295,6 +300,8 @@ def run_walk(
     warn_margin: float | None = None,
     footsteps=None,
     command: list[str] | None = None,
+    simulate: bool = True,
+    sim_settings=None,
 ) -> WalkResult:
     """Plan and track a walk, and write its files.
 
@@ -324,6 +331,9 @@ def run_walk(
         progress: Progress bar over the tracking.
         command: Command recorded in the manifest and the files' provenance (default
             ``sys.argv``).
+        simulate: Execute the motion in MuJoCo with the inverse-dynamics controller
+            (:func:`wholebody_cwc.sim.simulate`) and write ``sim.npz`` / ``sim.json``.
+        sim_settings: :class:`~wholebody_cwc.sim.SimulationSettings` (None: defaults).
 
     The output folder is written as a unit (:class:`~wholebody_cwc.fileio.OutputFolder`):
     the files appear, with ``manifest.json`` last, only when the whole walk succeeded; a failed
@@ -421,11 +431,27 @@ def run_walk(
     lap("tracking")
     dynamics = motion.dynamics(humanoid, plan)
     lap("dynamics")
+    from .sim.model import ground_boxes
+
+    boxes = ground_boxes(ground, min(c.mu for p in schedule.phases for c in p.contacts))
+    simulation = None
+    if simulate:
+        from .sim.simulation import simulate as run_simulation
+
+        simulation = run_simulation(humanoid, plan, motion, boxes, dynamics, sim_settings,
+                                    progress=progress)
+        lap("simulation")
 
     result = WalkResult(humanoid, ground, schedule, plan, evaluation, motion, report,
-                        warnings=warnings, dynamics=dynamics)
+                        warnings=warnings, dynamics=dynamics, simulation=simulation)
     if out is not None:
+        from .fileio import atomic_write
+        from .sim.folder import terrain_json
+
         with OutputFolder(out, owned=WALK_FILES, command=command) as folder:
+            atomic_write(folder.path("terrain.json"), terrain_json(boxes))
+            if simulation is not None:
+                simulation.save(folder.path("sim.npz"), folder.path("sim.json"))
             plan.save(folder.path("plan.json"))
             motion.save_npz(folder.path("motion.npz"))
             motion.save_csv(folder.path("motion.csv"))
@@ -436,6 +462,8 @@ def run_walk(
                 lap("export")
         result.paths["plan"] = folder.final("plan.json")
         result.paths["motion"] = folder.final("motion.npz")
+        if simulation is not None:
+            result.paths["simulation"] = folder.final("sim.json")
         result.paths.update({key: folder.final(name) for key, name in figures.items()})
         if html:
             result.paths["html"] = folder.final("walk.html")

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import SolverError
+from ..exceptions import SimulationError
 from ..wholebody.foot_schedule import FEET
 
 #: ProxQP's "infinite" bound.
@@ -216,6 +216,7 @@ class ControllerQP:
         self.n_in = self.na + 2 * self.k * 5
         self._qp = None
         self.solves = 0
+        self.cold_restarts = 0
         self.last: QPData | None = None
         # ---- structure that never changes: task rows [momentum 6, feet 12, torso 3, posture]
         n_rows = 21 + self.na
@@ -241,8 +242,7 @@ class ControllerQP:
 
     # ------------------------------------------------------------------ the problem
     def _force_rows(self, contacts: list[FootContact]):
-        """The friction-pyramid and normal-force rows of the corners, and their bounds (cached
-        while the contacts stay the same)."""
+        """The corners' friction-pyramid and normal-force rows and bounds (cached)."""
         key = tuple((c.active, c.mu, c.max_normal_force, *np.round(c.normal, 12))
                     for c in contacts)
         if key == self._force_key:
@@ -377,33 +377,44 @@ class ControllerQP:
         """Solve ``problem`` with ProxQP's dense backend, warm-started after the first call.
 
         Raises:
-            SolverError: ProxQP returned non-finite values.
+            SimulationError: ProxQP returned non-finite values.
         """
         import proxsuite
 
         if self._qp is None:
-            qp = proxsuite.proxqp.dense.QP(self.n, self.n_eq, self.n_in)
-            qp.settings.eps_abs = self.gains.eps_abs
-            qp.settings.eps_rel = 0.0
-            qp.settings.verbose = False
-            qp.init(problem.H, problem.g, problem.A, problem.b, problem.C, problem.l, problem.u)
-            qp.solve()
-            # from the second solve on: start from the previous step's primal and dual solution
-            qp.settings.initial_guess = (
-                proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT)
-            self._qp = qp
+            self._qp = self._cold(problem)
         else:
             self._qp.update(problem.H, problem.g, problem.A, problem.b, problem.C, problem.l,
                             problem.u)
             self._qp.solve()
+            if self._qp.results.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
+                # ProxQP 0.8 sometimes stops a warm start on a false infeasibility verdict (the
+                # problem is always feasible: f = 0 and a = M^-1 (S^T τ - h)); solve cold
+                self.cold_restarts += 1
+                self._qp = self._cold(problem)
         self.solves += 1
         x = self._qp.results.x
         if not np.all(np.isfinite(x)):
-            raise SolverError(
+            raise SimulationError(
                 f"ProxQP returned no solution of the controller QP "
                 f"({self._qp.results.info.status}); the robot state may be far from the plan."
             )
         return x.copy()
+
+    def _cold(self, problem: QPData):
+        """A new ProxQP dense solver, initialized and solved cold on ``problem``."""
+        import proxsuite
+
+        qp = proxsuite.proxqp.dense.QP(self.n, self.n_eq, self.n_in)
+        qp.settings.eps_abs = self.gains.eps_abs
+        qp.settings.eps_rel = 0.0
+        qp.settings.verbose = False
+        qp.init(problem.H, problem.g, problem.A, problem.b, problem.C, problem.l, problem.u)
+        qp.solve()
+        # from the next solve on: start from this step's primal and dual solution (asked for
+        # before the first solve, ProxQP 0.8 crashes)
+        qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        return qp
 
     @property
     def status(self) -> str:

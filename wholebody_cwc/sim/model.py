@@ -48,6 +48,32 @@ DEFAULT_DT = 1e-3
 TERRAIN_SPIN_ROLL = (0.005, 0.0001)
 
 
+@dataclass(frozen=True)
+class ContactOptions:
+    """MuJoCo's contact model of the feet.
+
+    Attributes:
+        cone: ``"pyramidal"`` or ``"elliptic"`` friction cones.
+        impratio: Ratio of the frictional to the normal constraint impedance (> 1 makes
+            friction stiffer: less creep of a loaded foot; MuJoCo advises elliptic cones then).
+        noslip_iterations: MuJoCo's no-slip post-processing iterations (0: off).
+        solref: Contact ``solref``: time constant [s], damping ratio.
+    """
+
+    cone: str = "elliptic"
+    impratio: float = 10.0
+    noslip_iterations: int = 0
+    solref: tuple = FOOT_SOLREF
+
+    def __post_init__(self) -> None:
+        """Validate."""
+        if self.cone not in ("pyramidal", "elliptic"):
+            raise InvalidInputError(
+                f"ContactOptions.cone = {self.cone!r}; expected 'pyramidal' or 'elliptic'.")
+        if not (np.isfinite(self.impratio) and self.impratio >= 1):
+            raise InvalidInputError(f"ContactOptions.impratio = {self.impratio!r}; expected >= 1.")
+
+
 @dataclass(frozen=True, eq=False)
 class GroundBox:
     """A solid box of the terrain that the robot can touch.
@@ -206,7 +232,8 @@ def _quat_wxyz(rotation: np.ndarray) -> list[float]:
 
 
 def build_sim_model(humanoid, boxes=None, dt: float = DEFAULT_DT,
-                    friction_scale: float = 1.0) -> SimModel:
+                    friction_scale: float = 1.0, contact: ContactOptions | None = None
+                    ) -> SimModel:
     """Build the MuJoCo model of ``humanoid`` on ``boxes`` (see the module docstring).
 
     Args:
@@ -216,6 +243,7 @@ def build_sim_model(humanoid, boxes=None, dt: float = DEFAULT_DT,
         dt: Time step [s] (> 0, at most 5 ms).
         friction_scale: Factor on every ground μ (< 1 simulates a floor more slippery than the
             plan assumed).
+        contact: MuJoCo's contact options (:class:`ContactOptions`).
 
     Returns:
         The :class:`SimModel`.
@@ -237,9 +265,13 @@ def build_sim_model(humanoid, boxes=None, dt: float = DEFAULT_DT,
         spec = mujoco.MjSpec.from_string(text)
     except Exception as error:  # mujoco raises ValueError on a bad model
         raise RobotFileError(f"MuJoCo cannot read URDF {urdf}: {error}") from error
+    contact = contact or ContactOptions()
     spec.option.timestep = float(dt)
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    spec.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
+    spec.option.cone = (mujoco.mjtCone.mjCONE_ELLIPTIC if contact.cone == "elliptic"
+                        else mujoco.mjtCone.mjCONE_PYRAMIDAL)
+    spec.option.impratio = float(contact.impratio)
+    spec.option.noslip_iterations = int(contact.noslip_iterations)
 
     root = spec.worldbody.first_body()
     root.add_freejoint(name="root_free")
@@ -298,7 +330,7 @@ def build_sim_model(humanoid, boxes=None, dt: float = DEFAULT_DT,
         if geom.name in feet:
             geom.contype, geom.conaffinity = 1, 0
             geom.condim = 3
-            geom.solref = list(FOOT_SOLREF)
+            geom.solref = list(contact.solref)
             geom.friction = [0.0, 0.0, 0.0]
         else:
             geom.contype, geom.conaffinity = 0, 0
@@ -322,7 +354,7 @@ def build_sim_model(humanoid, boxes=None, dt: float = DEFAULT_DT,
         geom.contype, geom.conaffinity = 0, 1
         geom.condim = 3
         geom.priority = 1
-        geom.solref = list(FOOT_SOLREF)
+        geom.solref = list(contact.solref)
 
     try:
         model = spec.compile()

@@ -31,8 +31,8 @@ import numpy as np
 
 from ..exceptions import InvalidInputError
 from ..wholebody.foot_schedule import FEET
-from .controller import ControllerGains, ControllerQP, FootContact
-from .model import DEFAULT_DT, SimModel, build_sim_model
+from .controller import INFINITY, ControllerGains, ControllerQP, FootContact
+from .model import DEFAULT_DT, ContactOptions, SimModel, build_sim_model
 from .reference import WalkReference
 
 #: Keys of ``sim.npz`` (``t, q, v`` as in ``motion.npz``).
@@ -87,6 +87,9 @@ class SimulationSettings:
         fall_drop: CoM height below the plan's that counts as a fall [m].
         fall_distance: CoM distance from the plan's that counts as a fall [m].
         duration: Simulated time (None: the motion's duration) [s].
+        contact: MuJoCo's contact model (:class:`~.model.ContactOptions`).
+        unload_time: A foot's normal force is ramped down to zero over this time before its
+            planned lift-off [s].
         settle_time: Time the robot stands at the motion's first sample before the clock
             starts (the soles sink into MuJoCo's soft contact, ~1 mm) [s].
     """
@@ -104,6 +107,8 @@ class SimulationSettings:
     fall_distance: float = 0.3
     duration: float | None = None
     settle_time: float = 0.2
+    unload_time: float = 0.1
+    contact: ContactOptions = field(default_factory=ContactOptions)
 
     def steps(self, period: float, name: str) -> int:
         """``period / dt`` as a whole number of steps (>= 1)."""
@@ -207,6 +212,7 @@ class _FootState:
         self.late = 0.0
         self.early = 0.0
         self._mu_value = 1.0
+        self.last_hold = schedule.footholds[foot][-1]
 
     def _swing_at(self, time: float):
         for swing in self.schedule.swings:
@@ -240,13 +246,19 @@ class _FootState:
         self.anchor_rotation = pose.rotation.copy()
         self.slip = 0.0
 
-    def contact(self) -> FootContact:
+    def contact(self, time: float, unload_time: float, unload_force: float) -> FootContact:
+        """The foot's contact for the controller; its normal force is ramped down to 0 over
+        the last ``unload_time`` [s] before a planned lift-off (``unload_force`` [N] per corner
+        at the start of the ramp).
+        """
         rotation = self.hold.rotation
+        limit = INFINITY
+        remaining = self.hold.end - time
+        if self.active and remaining < unload_time and self.hold is not self.last_hold:
+            limit = unload_force * max(remaining, 0.0) / unload_time
         return FootContact(self.active, rotation[:, 2], rotation[:, :2].T,
-                           float(self._mu()), self.anchor_position, self.anchor_rotation)
-
-    def _mu(self) -> float:
-        return self._mu_value
+                           float(self._mu_value), self.anchor_position, self.anchor_rotation,
+                           limit)
 
     def track_slip(self, pose) -> None:
         if self.active:
@@ -292,7 +304,7 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
         raise InvalidInputError(f"friction_scale = {settings.friction_scale}; expected > 0.")
     reference = WalkReference(humanoid, plan, motion, dynamics)
     model_sim = sim_model or build_sim_model(humanoid, boxes, settings.dt,
-                                             settings.friction_scale)
+                                             settings.friction_scale, settings.contact)
     mj, smap = model_sim.model, model_sim.state_map
     data = model_sim.make_data(motion.q[0], motion.v[0])
     controller = ControllerQP(humanoid, reference.torso, settings.gains)
@@ -315,12 +327,14 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
     n_steps = int(round(duration / settings.dt))
     t0 = float(motion.t[0])
     weight = controller.weight
+    unload_force = weight / controller.k
 
     records = {key: [] for key in ("t", "q", "v", "tau", "foot_force", "foot_active",
                                    "foot_touching", "com")}
     com_dev = base_dev = 0.0
     com_dev_time = 0.0
     torque_ratio = friction_ratio = 0.0
+    friction_time = torque_time = None
     fell, fall_time = False, None
     statuses: dict[str, int] = {}
     iterations = 0
@@ -364,7 +378,8 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
                 state._mu_value = mus.get(state.hold.name, 1.0)
                 state.track_slip(pose)
             ref = _late_reference(ref, feet, t, settings.late_descent_speed)
-            out = controller.step(q, v, ref, [state.contact() for state in feet])
+            out = controller.step(q, v, ref, [
+                state.contact(t, settings.unload_time, unload_force) for state in feet])
             tau = out.tau
             statuses[out.status] = statuses.get(out.status, 0) + 1
             iterations += out.iterations
@@ -379,8 +394,9 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
                 fn = float(foot_force[i] @ normal)
                 if fn > 0.05 * weight:
                     ft = float(np.linalg.norm(foot_force[i] - fn * normal))
-                    friction_ratio = max(friction_ratio, ft / fn / state._mu_value
-                                         / settings.friction_scale)
+                    ratio = ft / fn / (state._mu_value * settings.friction_scale)
+                    if ratio > friction_ratio:
+                        friction_ratio, friction_time = ratio, t
             if com[2] < ref.com[2] - settings.fall_drop or deviation > settings.fall_distance:
                 fell, fall_time = True, t
         if step >= 0 and (step % record_every == 0 or fell):
@@ -406,7 +422,9 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
             if push.time <= t < push.time + push.duration:
                 data.xfrc_applied[push_body, :3] += np.asarray(push.impulse) / push.duration
         mujoco.mj_step(mj, data)
-        torque_ratio = max(torque_ratio, float(np.max(np.abs(data.actuator_force) / effort)))
+        ratio = float(np.max(np.abs(data.actuator_force) / effort))
+        if ratio > torque_ratio:
+            torque_ratio, torque_time = ratio, t
         if bar is not None:
             bar.update(1)
     elapsed = _time.perf_counter() - wall
@@ -429,17 +447,21 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
         "stance_slip_m": slips,
         "stance_slips_m": {foot: state.slips for foot, state in zip(FEET, feet, strict=True)},
         "torque_ratio_max": torque_ratio,
+        "torque_ratio_time_s": torque_time,
         "friction_ratio_max": friction_ratio,
+        "friction_ratio_time_s": friction_time,
         "late_touchdown_max_s": max(state.late for state in feet),
         "early_touchdown_max_s": max(state.early for state in feet),
         "real_time_factor": simulated / elapsed if elapsed > 0 else float("inf"),
         "wall_time_s": elapsed,
         "settings": {**{k: v for k, v in asdict(settings).items() if k not in ("gains",
                                                                               "pushes")},
+                     "contact": asdict(settings.contact),
                      "pushes": [asdict(p) for p in settings.pushes],
                      "gains": asdict(settings.gains)},
         "controller": {"solver": "proxsuite.proxqp.dense (warm-started)",
                        "solves": controller.solves, "iterations": iterations,
+                       "cold_restarts": controller.cold_restarts,
                        "status_counts": statuses,
                        "variables": controller.n, "equalities": controller.n_eq,
                        "inequalities": controller.n_in},
