@@ -300,7 +300,7 @@ def run_walk(
     warn_margin: float | None = None,
     footsteps=None,
     command: list[str] | None = None,
-    simulate: bool = True,
+    simulate: bool = False,
     sim_settings=None,
 ) -> WalkResult:
     """Plan and track a walk, and write its files.
@@ -332,7 +332,8 @@ def run_walk(
         command: Command recorded in the manifest and the files' provenance (default
             ``sys.argv``).
         simulate: Execute the motion in MuJoCo with the inverse-dynamics controller
-            (:func:`wholebody_cwc.sim.simulate`) and write ``sim.npz`` / ``sim.json``.
+            (:func:`wholebody_cwc.sim.simulate`) and write ``sim.npz`` / ``sim.json`` (the
+            command ``wholebody-cwc walk`` does by default; ``--no-sim`` skips it).
         sim_settings: :class:`~wholebody_cwc.sim.SimulationSettings` (None: defaults).
 
     The output folder is written as a unit (:class:`~wholebody_cwc.fileio.OutputFolder`):

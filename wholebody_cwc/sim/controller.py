@@ -11,8 +11,10 @@ dynamics of eq. 4 of the paper)::
             +  ε |a|²
     s.t.    M_b a + h_b = J_b^T f                                   (floating base, 6 rows)
             -τ_max <= M_j a + h_j - J_j^T f <= τ_max                (URDF effort limits)
-            |t_1·f_p|, |t_2·f_p| <= (μ/√2) n·f_p,  n·f_p >= 0        (inner friction pyramid
-                                                                    of each corner p, eq. 1)
+            2 (q_min - q - v T) / T² <= a_j <= 2 (q_max - q - v T) / T²   (URDF joint ranges)
+            d_k·f_p <= μ cos(π/n) n·f_p,  n·f_p >= 0                 (n-facet friction pyramid
+                                                                    inscribed in each corner
+                                                                    p's cone, eq. 1)
             n·f_p = 0 (and hence f_p = 0) at the corners of a foot not in contact
 
 Point forces at the corners inside their pyramids keep the CoP inside the sole. The tasks, each
@@ -47,6 +49,8 @@ from ..wholebody.foot_schedule import FEET
 
 #: ProxQP's "infinite" bound.
 INFINITY = 1e20
+#: ProxQP's primal and dual infeasibility tolerances.
+INFEASIBILITY_TOLERANCE = 1e-12
 
 
 @dataclass(frozen=True)
@@ -75,7 +79,12 @@ class ControllerGains:
         w_torque: Weight of the torques' distance to the feed-forward (over ``torque_scale``).
         torque_scale: τ_s [N m].
         w_regularization: ε on |a|^2.
-        friction_safety: Factor (<= 1) on the pyramid coefficient μ/√2.
+        friction_safety: Factor (<= 1) on the friction pyramid's inscribed coefficient.
+        friction_facets: Facets of each corner's friction pyramid (inscribed in the cone: its
+            inscribed circle has radius μ cos(π / n), 0.92 μ for 8; the plan's 4-edge inner
+            pyramid has μ/√2, 0.71 μ, too little for a stance on a 15 deg block with μ = 0.4).
+        limit_horizon: Horizon T of the joint-range bounds on the accelerations [s].
+        limit_margin: Margin kept from the URDF joint ranges [rad].
         min_normal_force: Lower bound on a contact corner's normal force [N].
         eps_abs: ProxQP absolute tolerance.
     """
@@ -101,7 +110,10 @@ class ControllerGains:
     w_torque: float = 1e-4
     torque_scale: float = 100.0
     w_regularization: float = 1e-6
-    friction_safety: float = 0.9
+    friction_safety: float = 0.95
+    friction_facets: int = 8
+    limit_horizon: float = 0.05
+    limit_margin: float = 0.005
     min_normal_force: float = 0.0
     eps_abs: float = 1e-6
 
@@ -213,10 +225,14 @@ class ControllerQP:
         self.sole_ids = [humanoid.frame_id(humanoid.sole_frame(foot)) for foot in FEET]
         self.torso_id = humanoid.frame_id(torso)
         self.n_eq = 6
-        self.n_in = self.na + 2 * self.k * 5
+        self.n_facets = int(self.gains.friction_facets)
+        self.n_in = 2 * self.na + 2 * self.k * (self.n_facets + 1)
+        self.q_lower = np.asarray(self.model.lowerPositionLimit[7:], float)
+        self.q_upper = np.asarray(self.model.upperPositionLimit[7:], float)
         self._qp = None
         self.solves = 0
         self.cold_restarts = 0
+        self.relaxed_limits = 0
         self.last: QPData | None = None
         # ---- structure that never changes: task rows [momentum 6, feet 12, torso 3, posture]
         n_rows = 21 + self.na
@@ -239,6 +255,8 @@ class ControllerQP:
         self._zero = np.zeros(self.nv)
         self._error6 = np.zeros(6)
         self._force_key, self._force_block = None, None
+        self._joint_rows = np.zeros((self.na, self.n))
+        self._joint_rows[:, 6:self.nv] = np.eye(self.na)
 
     # ------------------------------------------------------------------ the problem
     def _force_rows(self, contacts: list[FootContact]):
@@ -248,18 +266,21 @@ class ControllerQP:
         if key == self._force_key:
             return self._force_block
         nv, gains = self.nv, self.gains
-        rows = np.zeros((2 * self.k * 5, self.n))
-        lower = np.full(2 * self.k * 5, -INFINITY)
-        upper = np.zeros(2 * self.k * 5)
+        per_point = self.n_facets + 1
+        rows = np.zeros((2 * self.k * per_point, self.n))
+        lower = np.full(len(rows), -INFINITY)
+        upper = np.zeros(len(rows))
+        angles = 2.0 * np.pi * np.arange(self.n_facets) / self.n_facets
+        inradius = gains.friction_safety * np.cos(np.pi / self.n_facets)
         row = 0
         for i, contact in enumerate(contacts):
-            mu = gains.friction_safety * contact.mu / np.sqrt(2.0)
+            t1, t2 = contact.tangents
+            directions = np.cos(angles)[:, None] * t1 + np.sin(angles)[:, None] * t2
+            facets = directions - inradius * contact.mu * contact.normal
             for c in range(self.k):
                 column = nv + (i * self.k + c) * 3
-                for tangent in contact.tangents:
-                    rows[row, column:column + 3] = tangent - mu * contact.normal
-                    rows[row + 1, column:column + 3] = -tangent - mu * contact.normal
-                    row += 2
+                rows[row:row + self.n_facets, column:column + 3] = facets
+                row += self.n_facets
                 rows[row, column:column + 3] = contact.normal
                 if contact.active:
                     lower[row] = gains.min_normal_force / self.weight
@@ -361,13 +382,20 @@ class ControllerQP:
         force_rows, force_lower, force_upper = self._force_rows(contacts)
         inequality = np.empty((self.n_in, self.n))
         inequality[:na] = torque_rows
-        inequality[na:] = force_rows
+        inequality[na:2 * na] = self._joint_rows
+        inequality[2 * na:] = force_rows
         lower = np.empty(self.n_in)
         upper = np.empty(self.n_in)
         lower[:na] = -self.effort - torque_offset
         upper[:na] = self.effort - torque_offset
-        lower[na:] = force_lower
-        upper[na:] = force_upper
+        # joint ranges: stop within the horizon T, a = 2 (q_limit - q - v T) / T^2
+        horizon = gains.limit_horizon
+        margin = gains.limit_margin
+        drift = q[7:] + v[6:] * horizon
+        lower[na:2 * na] = 2.0 * (self.q_lower + margin - drift) / horizon**2
+        upper[na:2 * na] = 2.0 * (self.q_upper - margin - drift) / horizon**2
+        lower[2 * na:] = force_lower
+        upper[2 * na:] = force_upper
         self.last = QPData(hessian, gradient, equality, -bias[:6], inequality, lower, upper)
         self._torque_offset = torque_offset
         return self.last
@@ -381,17 +409,27 @@ class ControllerQP:
         """
         import proxsuite
 
+        solved = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
         if self._qp is None:
             self._qp = self._cold(problem)
         else:
             self._qp.update(problem.H, problem.g, problem.A, problem.b, problem.C, problem.l,
                             problem.u)
             self._qp.solve()
-            if self._qp.results.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
-                # ProxQP 0.8 sometimes stops a warm start on a false infeasibility verdict (the
-                # problem is always feasible: f = 0 and a = M^-1 (S^T τ - h)); solve cold
+            if self._qp.results.info.status != solved:
+                # ProxQP 0.8 sometimes stops a warm start on a false infeasibility verdict:
+                # solve cold
                 self.cold_restarts += 1
                 self._qp = self._cold(problem)
+        if self._qp.results.info.status != solved:
+            # the joint-range rows can make the problem infeasible (a joint past its range
+            # faster than the torques can stop it); without them it always is feasible
+            # (f = 0, τ = 0, a = -M^-1 h): drop them for this step
+            self.relaxed_limits += 1
+            na = self.na
+            problem.l[na:2 * na] = -INFINITY
+            problem.u[na:2 * na] = INFINITY
+            self._qp = self._cold(problem)
         self.solves += 1
         x = self._qp.results.x
         if not np.all(np.isfinite(x)):
@@ -409,6 +447,10 @@ class ControllerQP:
         qp.settings.eps_abs = self.gains.eps_abs
         qp.settings.eps_rel = 0.0
         qp.settings.verbose = False
+        # ProxQP 0.8's infeasibility test (default 1e-4) fires on these feasible problems
+        # (force rows 1e3 times the acceleration rows): keep it for true certificates only
+        qp.settings.eps_primal_inf = INFEASIBILITY_TOLERANCE
+        qp.settings.eps_dual_inf = INFEASIBILITY_TOLERANCE
         qp.init(problem.H, problem.g, problem.A, problem.b, problem.C, problem.l, problem.u)
         qp.solve()
         # from the next solve on: start from this step's primal and dual solution (asked for

@@ -318,7 +318,7 @@ def build_sim_model(humanoid, boxes=None, dt: float = DEFAULT_DT,
                 names.append(geom.name)
         else:
             d = humanoid.description
-            center = joint_to_sole.act(np.array([*d.sole_center, -0.5 * SOLE_BOX_THICKNESS]))
+            center = joint_to_sole.act(np.array([*d.sole_center, 0.5 * SOLE_BOX_THICKNESS]))
             geom = body.add_geom(
                 name=f"{foot}_foot_0", type=mujoco.mjtGeom.mjGEOM_BOX,
                 size=[0.5 * d.sole_length, 0.5 * d.sole_width, 0.5 * SOLE_BOX_THICKNESS],

@@ -18,7 +18,8 @@ The judgement (:class:`SimulationResult`): the walk **fell** when the CoM drops
 ``fall_drop`` below the plan's or strays ``fall_distance`` from it (the run stops there); the
 base and CoM deviations from the motion and plan, each stance's slip (the largest tangential
 displacement of the sole from its touchdown point), the peak torque ratio |τ| / τ_max, the peak
-friction ratio (|f_t| / f_n of each foot's resultant ground force, over μ) and the real-time
+friction ratio (|f_t| / f_n of each stance foot's resultant ground force over μ, from
+``impact_time`` after its touchdown on) and the real-time
 factor (simulated time / wall time, controller included).
 """
 
@@ -87,6 +88,11 @@ class SimulationSettings:
         fall_drop: CoM height below the plan's that counts as a fall [m].
         fall_distance: CoM distance from the plan's that counts as a fall [m].
         duration: Simulated time (None: the motion's duration) [s].
+        swing_clearance: Extra height of the swing soles at mid-swing (a ``sin²`` bump on the
+            motion's swing trajectory: the tracked motion clears stair noses by millimetres
+            only) [m].
+        impact_time: The friction ratio is not measured over this time after a touchdown
+            (the impact's sliding) [s].
         contact: MuJoCo's contact model (:class:`~.model.ContactOptions`).
         unload_time: A foot's normal force is ramped down to zero over this time before its
             planned lift-off [s].
@@ -109,6 +115,8 @@ class SimulationSettings:
     settle_time: float = 0.2
     unload_time: float = 0.1
     contact: ContactOptions = field(default_factory=ContactOptions)
+    impact_time: float = 0.02
+    swing_clearance: float = 0.02
 
     def steps(self, period: float, name: str) -> int:
         """``period / dt`` as a whole number of steps (>= 1)."""
@@ -213,6 +221,7 @@ class _FootState:
         self.early = 0.0
         self._mu_value = 1.0
         self.last_hold = schedule.footholds[foot][-1]
+        self.touchdown_time = -np.inf
 
     def _swing_at(self, time: float):
         for swing in self.schedule.swings:
@@ -242,6 +251,7 @@ class _FootState:
             return
         self.active = True
         self.hold = target
+        self.touchdown_time = time
         self.anchor_position = pose.translation.copy()
         self.anchor_rotation = pose.rotation.copy()
         self.slip = 0.0
@@ -377,7 +387,8 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
                 state.update(t, pose, normal_force, settings.early_contact_fraction)
                 state._mu_value = mus.get(state.hold.name, 1.0)
                 state.track_slip(pose)
-            ref = _late_reference(ref, feet, t, settings.late_descent_speed)
+            ref = _swing_reference(ref, feet, t, settings.swing_clearance,
+                                   settings.late_descent_speed)
             out = controller.step(q, v, ref, [
                 state.contact(t, settings.unload_time, unload_force) for state in feet])
             tau = out.tau
@@ -390,6 +401,8 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
                 com_dev, com_dev_time = deviation, t
             base_dev = max(base_dev, float(np.linalg.norm(q[:3] - ref.base_position)))
             for i, state in enumerate(feet):
+                if not state.active or t - state.touchdown_time < settings.impact_time:
+                    continue
                 normal = state.hold.rotation[:, 2]
                 fn = float(foot_force[i] @ normal)
                 if fn > 0.05 * weight:
@@ -462,6 +475,7 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
         "controller": {"solver": "proxsuite.proxqp.dense (warm-started)",
                        "solves": controller.solves, "iterations": iterations,
                        "cold_restarts": controller.cold_restarts,
+                       "relaxed_joint_limits": controller.relaxed_limits,
                        "status_counts": statuses,
                        "variables": controller.n, "equalities": controller.n_eq,
                        "inequalities": controller.n_in},
@@ -476,13 +490,29 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
     )
 
 
-def _late_reference(ref, feet, time: float, speed: float):
-    """Move a late foot's reference on along its surface normal (into the ground)."""
+def _swing_reference(ref, feet, time: float, clearance: float, speed: float):
+    """The swing soles' references, adjusted (in place).
+
+    * during a planned swing of duration T, from lift-off time t_0: the motion's sole raised
+      by ``h sin²(π s)``, ``s = (t - t_0) / T`` along world z (``h`` = ``clearance``; zero
+      height, velocity and acceleration at both ends);
+    * a late foot (not on the ground at its planned touchdown): its reference moves on along the
+      surface normal into the ground at ``speed`` [m/s].
+    """
     for i, state in enumerate(feet):
         if state.active:
             continue
         hold = state.schedule.foothold_at(state.foot, time)
         if hold is None:
+            swing = state._swing_at(time)
+            if swing is None or clearance <= 0:
+                continue
+            w = np.pi / swing.duration
+            phase = w * (time - swing.start)
+            # h sin²(φ) = h (1 - cos 2φ) / 2
+            ref.sole_position[i, 2] += 0.5 * clearance * (1.0 - np.cos(2 * phase))
+            ref.sole_velocity[i, 2] += clearance * w * np.sin(2 * phase)
+            ref.sole_acceleration[i, 2] += 2.0 * clearance * w * w * np.cos(2 * phase)
             continue
         normal = hold.rotation[:, 2]
         late = time - hold.start
