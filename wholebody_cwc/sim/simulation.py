@@ -257,9 +257,10 @@ class _FootState:
         self.slip = 0.0
 
     def contact(self, time: float, unload_time: float, unload_force: float) -> FootContact:
-        """The foot's contact for the controller; its normal force is ramped down to 0 over
-        the last ``unload_time`` [s] before a planned lift-off (``unload_force`` [N] per corner
-        at the start of the ramp).
+        """The foot's contact for the controller.
+
+        Its normal force is ramped down to 0 over the last ``unload_time`` [s] before a planned
+        lift-off (``unload_force`` [N] per corner at the start of the ramp).
         """
         rotation = self.hold.rotation
         limit = INFINITY
