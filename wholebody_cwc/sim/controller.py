@@ -284,7 +284,8 @@ class ControllerQP:
                 rows[row, column:column + 3] = contact.normal
                 if contact.active:
                     lower[row] = gains.min_normal_force / self.weight
-                    upper[row] = min(contact.max_normal_force / self.weight, INFINITY)
+                    upper[row] = (INFINITY if contact.max_normal_force >= INFINITY
+                                  else contact.max_normal_force / self.weight)
                 else:
                     lower[row] = upper[row] = 0.0
                 row += 1
