@@ -27,6 +27,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("solvers",),
     ("planning",),
     ("wholebody",),
+    ("sim",),  # physics: executes the whole-body motion in MuJoCo
     ("viz",),
     ("walk", "experiments", "benchmark", "cli", "testing", "pytest_plugin", "__init__",
      "__main__"),  # the application, and the assertions and fixtures for users' tests
