@@ -345,7 +345,7 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
     com_dev = base_dev = 0.0
     com_dev_time = 0.0
     torque_ratio = friction_ratio = 0.0
-    friction_time = torque_time = None
+    friction_time = torque_time = torque_joint = None
     fell, fall_time = False, None
     statuses: dict[str, int] = {}
     iterations = 0
@@ -436,9 +436,10 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
             if push.time <= t < push.time + push.duration:
                 data.xfrc_applied[push_body, :3] += np.asarray(push.impulse) / push.duration
         mujoco.mj_step(mj, data)
-        ratio = float(np.max(np.abs(data.actuator_force) / effort))
-        if ratio > torque_ratio:
-            torque_ratio, torque_time = ratio, t
+        ratios = np.abs(data.actuator_force) / effort
+        worst = int(np.argmax(ratios))
+        if ratios[worst] > torque_ratio:
+            torque_ratio, torque_time, torque_joint = float(ratios[worst]), t, worst
         if bar is not None:
             bar.update(1)
     elapsed = _time.perf_counter() - wall
@@ -462,6 +463,8 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
         "stance_slips_m": {foot: state.slips for foot, state in zip(FEET, feet, strict=True)},
         "torque_ratio_max": torque_ratio,
         "torque_ratio_time_s": torque_time,
+        "torque_ratio_joint": None if torque_joint is None else
+        motion.joint_names[int(model_sim.actuator_joints[torque_joint]) - 6],
         "friction_ratio_max": friction_ratio,
         "friction_ratio_time_s": friction_time,
         "late_touchdown_max_s": max(state.late for state in feet),
