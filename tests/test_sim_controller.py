@@ -61,13 +61,27 @@ def clarabel_solve(problem):
 
 
 def kkt_solve(problem, rows, rhs):
-    """The exact optimum with ``rows x = rhs`` as equalities: one KKT solve (numpy)."""
-    _, r = np.linalg.qr(rows.T)  # drop dependent rows (f = 0 rows duplicate each other)
-    keep = np.abs(np.diag(r)) > 1e-9 * np.abs(np.diag(r)).max()
-    rows, rhs = rows[keep], rhs[keep]
-    n, m = problem.H.shape[0], len(rows)
-    kkt = np.block([[problem.H, rows.T], [rows, np.zeros((m, m))]])
-    return np.linalg.solve(kkt, np.concatenate([-problem.g, rhs]))[:n]
+    """The exact optimum with ``rows x = rhs`` as equalities: one KKT solve (numpy).
+
+    An interior point's active set can miss a row that is barely active; any row of ``C`` the
+    exact solution then violates is added at its violated bound and the KKT system solved
+    again (a few rounds of a primal active-set method).
+    """
+    n = problem.H.shape[0]
+    for _ in range(10):
+        _, r = np.linalg.qr(rows.T)  # drop dependent rows (f = 0 rows duplicate each other)
+        keep = np.abs(np.diag(r)) > 1e-9 * np.abs(np.diag(r)).max()
+        rows, rhs = rows[keep], rhs[keep]
+        m = len(rows)
+        kkt = np.block([[problem.H, rows.T], [rows, np.zeros((m, m))]])
+        x = np.linalg.solve(kkt, np.concatenate([-problem.g, rhs]))[:n]
+        value = problem.C @ x
+        above, below = value > problem.u + 1e-9, value < problem.l - 1e-9
+        if not (above.any() or below.any()):
+            return x
+        rows = np.vstack([rows, problem.C[above], problem.C[below]])
+        rhs = np.concatenate([rhs, problem.u[above], problem.l[below]])
+    return x
 
 
 @pytest.mark.parametrize("time", [0.3, 0.9])  # double, then single support
@@ -107,7 +121,8 @@ def test_the_solution_obeys_the_dynamics_friction_and_limits(talos, reference):
     contacts = contacts_at(controller, reference, q, time)
     out = controller.step(q, v, reference.at(time), contacts)
     swing = [i for i, c in enumerate(contacts) if not c.active][0]
-    np.testing.assert_allclose(out.forces[swing], 0.0, atol=1e-6)  # no force off the ground
+    # no force off the ground (to ProxQP's tolerance on the forces scaled by m|g|: 1e-8 of it)
+    np.testing.assert_allclose(out.forces[swing], 0.0, atol=1e-8 * talos.mass * 9.81)
     stance = 1 - swing
     forces = out.forces[stance]
     normal = contacts[stance].normal
