@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..exceptions import InvalidInputError, RobotFileError
+from .engine import load_mujoco
 from .state_map import StateMap
 
 #: Contact settings of the feet: MuJoCo ``solref`` (time constant [s], damping ratio).
@@ -180,7 +181,7 @@ class SimModel:
 
     def make_data(self, q=None, v=None):
         """A ``mujoco.MjData`` at Pinocchio state (q, v) (default: nominal, at rest)."""
-        import mujoco
+        mujoco = load_mujoco()
 
         data = mujoco.MjData(self.model)
         q = self.humanoid.q_nominal if q is None else q
@@ -252,7 +253,7 @@ def build_sim_model(humanoid, boxes=None, dt: float = DEFAULT_DT,
         InvalidInputError: a bad ``dt`` or ``friction_scale``.
         RobotFileError: MuJoCo cannot compile the URDF.
     """
-    import mujoco
+    mujoco = load_mujoco()
     import pinocchio as pin
 
     if not (np.isfinite(dt) and 0 < dt <= 5e-3):

@@ -33,6 +33,7 @@ import numpy as np
 from ..exceptions import InvalidInputError
 from ..wholebody.foot_schedule import FEET
 from .controller import INFINITY, ControllerGains, ControllerQP, FootContact
+from .engine import load_mujoco
 from .model import DEFAULT_DT, ContactOptions, SimModel, build_sim_model
 from .reference import WalkReference
 
@@ -305,7 +306,7 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
     Raises:
         InvalidInputError: mismatched robot, motion and plan, or bad settings.
     """
-    import mujoco
+    mujoco = load_mujoco()
     import pinocchio as pin
 
     settings = settings or SimulationSettings()

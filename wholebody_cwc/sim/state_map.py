@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import InvalidInputError
+from .engine import load_mujoco
 
 
 def _rotation_xyzw(quaternion: np.ndarray) -> np.ndarray:
@@ -60,7 +61,7 @@ class StateMap:
             InvalidInputError: sizes differ, the MuJoCo model's first joint is not a free joint,
                 or a Pinocchio joint is missing from MuJoCo (the message names it).
         """
-        import mujoco
+        mujoco = load_mujoco()
 
         pm, mm = pinocchio_model, mujoco_model
         if (pm.nq, pm.nv) != (mm.nq, mm.nv):
