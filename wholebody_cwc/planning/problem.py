@@ -343,6 +343,8 @@ class CwcProblem:
         self.block = offset + (2 if relax else 0)
         self.n_knots = n
         self.n_variables = n * self.block
+        self._support = np.array([p.support_center for p in schedule.phases])[
+            schedule.phase_of_knot]
         self._build_structure({name for name, _, _ in boundary.pinned()}, boundary)
         self.update(boundary=boundary, weights=weights)
 
@@ -415,15 +417,15 @@ class CwcProblem:
         self.G = _stacked_csr([blk[0] for blk in blocks.values()], self.n_variables)
         self.h = np.concatenate([blk[1] for blk in blocks.values()])
         # the bound rows' k_O coefficients, for the momentum reference (right-hand side only)
-        names = list(blocks)
-        first = sum(blocks[name][0].shape[0] for name in names[: names.index("momentum_bound")])
-        self._bound_rows = slice(first, first + blocks["momentum_bound"][0].shape[0])
+        # each block's rows of G (data-only updates move their right-hand side)
+        ends = np.cumsum([blk[0].shape[0] for blk in blocks.values()])
+        block_rows = {name: slice(end - blk[0].shape[0], end)
+                for (name, blk), end in zip(blocks.items(), ends, strict=True)}
+        self._bound_rows = block_rows["momentum_bound"]
         self._bound_h = self.h[self._bound_rows].copy()
         self._bound_k = self.G[self._bound_rows][:, self.indices3(K).ravel()].tocsr()
         self.momentum_reference = None
-        if self.relax:
-            first = sum(blocks[name][0].shape[0] for name in names[: names.index("margin_floor")])
-            self._floor_rows = slice(first, first + blocks["margin_floor"][0].shape[0])
+        self._floor_rows = block_rows.get("margin_floor")
         self.row_counts = {"integration": 9 * (self.n_knots - 1),
                            "boundary": row - equality.shape[0]}
         if self.robust:
@@ -440,22 +442,6 @@ class CwcProblem:
         else:
             self.x_lb[self.index(EPS)] = self.margin_lower_bound
         self._rdd = self.indices3(RDD).ravel()
-        phase = self.schedule.phase_of_knot
-        self._support = np.array([p.support_center for p in self.schedule.phases])[phase]
-
-    def centroidal_rate_points(self, boundary: BoundaryConditions | None = None) -> np.ndarray:
-        """r̄[i] [m] (N, 3): the CoM about which ``j_k`` linearizes k̇_G (the CoM targets).
-
-        The centre of knot i's stance soles raised by the nominal CoM height (or, without one,
-        by the initial CoM's height above the first soles), fixed when the QP is built.
-        """
-        boundary = boundary if boundary is not None else self.boundary
-        support = np.array([p.support_center for p in self.schedule.phases])
-        support = support[self.schedule.phase_of_knot]
-        h = self.nominal_com_height
-        if h is None:
-            h = float(boundary.initial_com[2] - support[0, 2])
-        return support + np.array([0.0, 0.0, h])
 
     def _robust_link_rows(self, boundary: BoundaryConditions) -> sp.csr_matrix:
         """Robust objective: 7 equality rows an interval (all = 0; CSR, fixed pattern).
@@ -463,7 +449,7 @@ class CwcProblem:
         ``z[i+1] - z[i] = 0``, ``j[i+1] - r̈[i+1] + r̈[i] = 0`` and
         ``j_k[i+1] - g[i+1] + g[i] = 0`` with ``g[i] = k̇_O[i] - m r̄[i] × r̈[i]``, the rate of
         the centroidal angular momentum ``k̇_G = k̇_O - m r × r̈`` linearized at the CoM targets
-        r̄ (:meth:`centroidal_rate_points`): penalizing the change of k̇_O itself would ask
+        r̄ (:meth:`com_targets`): penalizing the change of k̇_O itself would ask
         k̇_G to cancel ``m r × r̈`` at every start and switch (a 3 kg m²/s pitch swing in the
         first 0.1 s of Talos's walk).
         """
@@ -475,7 +461,7 @@ class CwcProblem:
                 offsets.append([nxt + self._jerk + axis, nxt + RDD + axis, RDD + axis])
                 values.append(np.tile([1.0, -1.0, 1.0], (n - 1, 1)))
         if self._with_kd_change:
-            m_skew = self.mass * np.array([skew(p) for p in self.centroidal_rate_points(boundary)])
+            m_skew = self.mass * np.array([skew(p) for p in self.com_targets(boundary)])
             for axis in range(3):
                 others = [b for b in range(3) if b != axis]
                 offsets.append([nxt + self._kd_change + axis, nxt + KD + axis, KD + axis]
@@ -845,11 +831,18 @@ class CwcProblem:
         self.h[self._bound_rows] = self._bound_h + self._bound_k @ value.ravel()
         self.momentum_reference = value.copy()
 
-    def com_targets(self) -> np.ndarray:
-        """The robust objective's CoM target per knot [m] (N, 3): ``c[i] + (0, 0, h)``."""
+    def com_targets(self, boundary: BoundaryConditions | None = None) -> np.ndarray:
+        """The robust objective's CoM target per knot [m] (N, 3): ``c[i] + (0, 0, h)``.
+
+        c[i] is the centre of knot i's stance soles and h the nominal CoM height (without one,
+        the initial CoM's height above the first soles, from ``boundary``; default the
+        current boundary conditions). The ``j_k`` rows linearize k̇_G at these points, taken
+        from the boundary the QP was built with.
+        """
+        boundary = boundary if boundary is not None else self.boundary
         h = self.nominal_com_height
         if h is None:
-            h = float(self.boundary.initial_com[2] - self._support[0, 2])
+            h = float(boundary.initial_com[2] - self._support[0, 2])
         return self._support + np.array([0.0, 0.0, h])
 
     @property

@@ -52,7 +52,7 @@ class CwcWeights:
         com_jerk: c_j [s^4/m^2] (>= 0): change of r̈ from one knot to the next.
         momentum_rate_change: c_k [1/(N m)^2] (>= 0): change from knot to knot of the
             centroidal momentum rate k̇_G = k̇_O - m r × r̈ linearized at the CoM targets r̄
-            (``g`` above; :meth:`CwcProblem.centroidal_rate_points`); 0 by
+            (``g`` above; :meth:`CwcProblem.com_targets`); 0 by
             default (with c_j on r̈ the starts and switches are calm already, and the term
             adds 3 link variables to knot-ipm's Schur complement).
     """

@@ -47,6 +47,7 @@ import pinocchio as pin
 from ..contact.surface import ContactSurface
 from ..contact.wrench_cone import WrenchConeCache, _inverse_spd
 from ..exceptions import InvalidInputError, SolverError
+from .foot_schedule import contact_switch_times, piecewise_between
 
 #: Regularization ρ of the force split (relative to the torque-weighted wrench residual) [-].
 FORCE_REGULARIZATION = 1e-9
@@ -284,30 +285,16 @@ def sampled_acceleration(motion, breaks=()) -> np.ndarray:
         raise InvalidInputError(
             f"the motion has {motion.n_samples} samples; its acceleration needs at least 3."
         )
-    t = motion.t
-    breaks = np.asarray(breaks, float).reshape(-1)
-    near = np.clip(np.searchsorted(t, breaks), 1, len(t) - 2) if len(breaks) else []
-    cuts = sorted({int(j) for j, b in zip(near, breaks, strict=True) if abs(t[j] - b) < 1e-9})
-    out = np.empty_like(motion.v)
-    bounds = [0, *cuts, len(t) - 1]
-    for first, last in zip(bounds[:-1], bounds[1:], strict=True):
-        # the piece [first, last]: its first sample is a break (or the start) whose value the
-        # previous piece set (its left limit), unless it is the motion's first sample
-        piece = slice(first, last + 1)
+    t, v = motion.t, motion.v
+
+    def difference(first: int, last: int) -> np.ndarray:
         if last - first >= 2:
-            values = np.gradient(motion.v[piece], t[piece], axis=0, edge_order=2)
-        else:  # two samples: the one-step rate
-            rate = (motion.v[last] - motion.v[first]) / (t[last] - t[first])
-            values = np.array([rate, rate])
-        start = 0 if first == 0 else 1
-        out[first + start:last + 1] = values[start:]
-    return out
+            piece = slice(first, last + 1)
+            return np.gradient(v[piece], t[piece], axis=0, edge_order=2)
+        rate = (v[last] - v[first]) / (t[last] - t[first])  # two samples: the one-step rate
+        return np.array([rate, rate])
 
-
-def contact_switch_times(plan) -> np.ndarray:
-    """Times [s] of the plan's phase changes: ``t[k]`` where knot k+1 is in another phase."""
-    phase = np.asarray(plan.phase)
-    return np.asarray(plan.t, float)[:-1][phase[1:] != phase[:-1]]
+    return piecewise_between(t, breaks, difference)
 
 
 def motion_dynamics(motion, humanoid, plan, acceleration=None) -> MotionDynamics:

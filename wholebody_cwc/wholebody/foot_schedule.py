@@ -197,3 +197,39 @@ def foot_schedule(plan) -> FootSchedule:
 
 
 
+
+
+def contact_switch_times(plan) -> np.ndarray:
+    """Times [s] of the plan's phase changes: ``t[k]`` where knot k+1 is in another phase."""
+    phase = np.asarray(plan.phase)
+    return np.asarray(plan.t, float)[:-1][phase[1:] != phase[:-1]]
+
+
+def piecewise_between(t: np.ndarray, breaks, difference) -> np.ndarray:
+    """``difference`` applied to each piece of the sample grid between ``breaks``, stitched.
+
+    A sample on a break (within 1e-9 s) ends one piece and starts the next; it keeps the value
+    of the piece that *ends* there (the left limit: the plan's convention, knot k stands for
+    ``(t[k-1], t[k]]``). So no finite difference crosses a contact switch, where the plan's r̈
+    and k̇_O jump.
+
+    Args:
+        t: Sample times [s] (M,).
+        breaks: Times [s] (e.g. :func:`contact_switch_times`).
+        difference: ``difference(first, last)`` → the values (last - first + 1, ...) of the
+            samples ``first..last``.
+
+    Returns:
+        The stitched values (M, ...).
+    """
+    breaks = np.asarray(breaks, float).reshape(-1)
+    near = np.clip(np.searchsorted(t, breaks), 1, len(t) - 2) if len(t) > 2 else []
+    cuts = sorted({int(j) for j, b in zip(near, breaks, strict=False) if abs(t[j] - b) < 1e-9})
+    if not cuts:
+        return difference(0, len(t) - 1)
+    bounds = [0, *cuts, len(t) - 1]
+    pieces = []
+    for first, last in zip(bounds[:-1], bounds[1:], strict=True):
+        values = difference(first, last)
+        pieces.append(values if first == 0 else values[1:])
+    return np.concatenate(pieces)

@@ -41,7 +41,14 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InvalidInputError, PlanningError, RobotFileError
-from .foot_schedule import FEET, FootSchedule, Swing, foot_schedule
+from .foot_schedule import (
+    FEET,
+    FootSchedule,
+    Swing,
+    contact_switch_times,
+    foot_schedule,
+    piecewise_between,
+)
 from .motion import WholeBodyMotion, check_plan_robot
 
 #: Sampling rate used when ``rate_hz`` is None [Hz].
@@ -193,17 +200,9 @@ def finite_difference_velocities(
             such a kink the central formula is only first-order accurate, and its error,
             differenced once more, shows as a spurious acceleration at every touchdown.
     """
-    breaks = np.asarray(breaks, float).reshape(-1)
-    if len(breaks) and len(t) > 2:
-        near = np.clip(np.searchsorted(t, breaks), 1, len(t) - 2)
-        cuts = sorted({int(j) for j, b in zip(near, breaks, strict=True) if abs(t[j] - b) < 1e-9})
-        bounds = [0, *cuts, len(t) - 1]
-        v = np.empty((len(t), model.nv))
-        for first, last in zip(bounds[:-1], bounds[1:], strict=True):
-            piece = finite_difference_velocities(model, t[first:last + 1], q[first:last + 1])
-            start = 0 if first == 0 else 1
-            v[first + start:last + 1] = piece[start:]
-        return v
+    if len(breaks):
+        return piecewise_between(t, breaks, lambda first, last: finite_difference_velocities(
+            model, t[first:last + 1], q[first:last + 1]))
     m = len(t)
     v = np.zeros((m, model.nv))
     if m < 2:
@@ -618,9 +617,7 @@ def track_plan(
     total_time = time.perf_counter() - start_clock
 
     # PlaCo and Pinocchio share the URDF, joint order and layout (checked at load).
-    phase = np.asarray(plan.phase)
-    switches = np.asarray(plan.t, float)[:-1][phase[1:] != phase[:-1]]
-    v_out = finite_difference_velocities(humanoid.model, times, q_out, switches)
+    v_out = finite_difference_velocities(humanoid.model, times, q_out, contact_switch_times(plan))
     duration = float(times[-1] - times[0])
     swing_position, swing_angle = _swing_errors(humanoid, targets, q_out)
     return WholeBodyMotion(
