@@ -1,4 +1,4 @@
-"""Command line: ``wholebody-cwc {walk,simulate,plan,compare,regions,info,bench}``.
+"""Command line: ``wholebody-cwc {walk,simulate,plan,compare,experiment,regions,info,bench}``.
 
 Without a command: ``walk``.
 
@@ -254,6 +254,43 @@ def _compare(args) -> int:
     return 0
 
 
+def _names(text: str) -> tuple[str, ...]:
+    names = tuple(name.strip() for name in text.split(",") if name.strip())
+    if not names:
+        raise argparse.ArgumentTypeError(f"{text!r} names nothing; give comma-separated names")
+    return names
+
+
+def _numbers(text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(x) for x in _names(text))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not comma-separated numbers") from None
+
+
+def _experiment(args) -> int:
+    from dataclasses import replace
+
+    from .physics_experiments import ExperimentConfig, format_table, run_experiment
+
+    check_output_folder(args.out)
+    config = ExperimentConfig.quick() if args.quick else ExperimentConfig()
+    changes = {key: getattr(args, key) for key in ("robots", "terrains", "planners", "mus",
+                                                  "phases", "directions")
+               if getattr(args, key) is not None}
+    config = replace(config, **changes)
+    result = run_experiment(args.kind, args.out, config, workers=args.workers,
+                            scheduler=args.scheduler)
+    print(format_table(args.kind, result["rows"]))
+    for failure in result["failures"]:
+        print(f"task {failure['key']} failed: {failure['error']}")
+    print(f"{result['ran']} tasks run, {result['skipped']} already done, "
+          f"{len(result['failures'])} failed; {result['wall_s']:.0f} s on "
+          f"{result['workers']} workers ({result['scheduler']})")
+    print(f"wrote {Path(args.out) / 'summary.json'}")
+    return 0 if not result["failures"] else 2
+
+
 def _bench(args) -> int:
     from .benchmark import SCALING_KNOTS, format_table, run_benchmarks, save_json
     from .solvers.registry import BACKENDS
@@ -452,6 +489,45 @@ def build_parser() -> argparse.ArgumentParser:
         help="output folder (default: out/compare), written as a unit with a manifest.json",
     )
     compare.set_defaults(func=_compare)
+
+    experiment = sub.add_parser(
+        "experiment",
+        help="the paper's claims in physics: slip (friction sweep) or push (largest impulse "
+        "survived), CWC against ZMP plans, run as tasks on Dask",
+    )
+    experiment.add_argument("kind", choices=["slip", "push"], help="which experiment")
+    experiment.add_argument("--robot", dest="robots", type=_names, default=None,
+                            help="robots, comma-separated (default: talos,g1)")
+    experiment.add_argument("--terrain", dest="terrains", type=_names, default=None,
+                            help="terrains, comma-separated (default: flat,tilted,stairs)")
+    experiment.add_argument("--planner", dest="planners", type=_names, default=None,
+                            help="planners, comma-separated: zmp, cwc-polytope-robust, "
+                            "cwc-polytope-paper, cwc-ellipsoid-robust, cwc-ellipsoid-paper "
+                            "(default: all)")
+    experiment.add_argument("--mu", dest="mus", type=_numbers, default=None,
+                            help="slip: ground friction coefficients (default "
+                            "0.6,0.5,0.4,0.3,0.25,0.2,0.15,0.1)")
+    experiment.add_argument("--phase", dest="phases", type=_names, default=None,
+                            help="push: phases, comma-separated: mid-single, double, "
+                            "touchdown (default: all)")
+    experiment.add_argument("--directions", type=_numbers, default=None,
+                            help="push: directions [deg], 0 forward, 90 left (default: "
+                            "0,45,...,315)")
+    experiment.add_argument("--quick", action="store_true",
+                            help="the minutes-long size: Talos on flat and tilted, ZMP and "
+                            "robust CWC, mid single support, mu 0.4,0.3,0.2")
+    experiment.add_argument("--workers", type=_positive_int, default=None,
+                            help="worker processes of the local Dask cluster (default: one "
+                            "a core)")
+    experiment.add_argument("--scheduler", default=None, metavar="ADDR",
+                            help="address of an existing Dask scheduler (tcp://host:8786) "
+                            "instead of a local cluster (docs/physics_experiments.md)")
+    experiment.add_argument(
+        "--out", type=_path, required=True,
+        help="output folder: cases/, tasks/ (one result file a task), summary.json, figures/; "
+        "a rerun skips finished tasks",
+    )
+    experiment.set_defaults(func=_experiment)
 
     regions = sub.add_parser(
         "regions",

@@ -89,3 +89,7 @@ class SimulationError(WholeBodyCwcError, RuntimeError):
     A folder that is not a walk's output, a model MuJoCo cannot build, or a controller QP
     without a solution.
     """
+
+
+class SweepError(WholeBodyCwcError, RuntimeError):
+    """A distributed sweep cannot run (no Dask scheduler at the given address)."""
