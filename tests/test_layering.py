@@ -29,7 +29,8 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("wholebody",),
     ("sim",),  # physics: executes the whole-body motion in MuJoCo
     ("viz",),
-    ("walk", "experiments", "benchmark", "cli", "testing", "pytest_plugin", "__init__",
+    ("walk", "experiments", "physics_experiments", "sweep", "benchmark", "cli", "testing",
+     "pytest_plugin", "__init__",
      "__main__"),  # the application, and the assertions and fixtures for users' tests
 )
 

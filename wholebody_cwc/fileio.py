@@ -45,7 +45,7 @@ STAGING_PREFIX = ".partial-"
 #: Distributions whose versions a manifest records (those installed).
 DEPENDENCIES = (
     "numpy", "scipy", "pin", "placo", "meshcat", "piqp", "clarabel", "proxsuite", "numba",
-    "pycddlib-standalone", "matplotlib", "mujoco",
+    "pycddlib-standalone", "matplotlib", "mujoco", "dask", "distributed",
 )
 
 
