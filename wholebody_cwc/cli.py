@@ -192,9 +192,11 @@ def _simulate(args) -> int:
         friction_scale=args.friction_scale,
         pushes=tuple(Push(time, impulse) for time, impulse in args.push or ()),
     )
-    result = simulate_folder(args.dir, settings, progress=True)
+    html = not args.no_html and (args.dir / "walk.html").is_file()
+    result = simulate_folder(args.dir, settings, progress=True, html=html)
     print(result.verdict())
-    print(f"wrote {args.dir / 'sim.npz'}, {args.dir / 'sim.json'}")
+    print(f"wrote {args.dir / 'sim.npz'}, {args.dir / 'sim.json'}"
+          + (f", {args.dir / 'walk.html'} (with the simulated robot)" if html else ""))
     return 0
 
 
@@ -409,6 +411,10 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument(
         "--push", type=_push, action="append", metavar="TIME:IX,IY,IZ",
         help="push the base with an impulse [N s] over 0.1 s from TIME [s] (repeatable)",
+    )
+    simulate.add_argument(
+        "--no-html", action="store_true",
+        help="keep DIR/walk.html as it is (default: re-written with the simulated robot)",
     )
     simulate.set_defaults(func=_simulate)
 

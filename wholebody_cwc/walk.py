@@ -276,42 +276,6 @@ def builtin_course_tilts(robot: Humanoid) -> list[tuple[str, np.ndarray]]:
     return out
 
 
-def _overlay(result_plan, terrain, evaluation, motion):
-    from .viz.scene import SceneOverlay, terrain_scene_boxes
-
-    cones, outlines, seen = [], [], set()
-    for phase in result_plan.phases:
-        for contact in phase["contacts"]:
-            if contact["name"] in seen:
-                continue
-            seen.add(contact["name"])
-            points = np.array(contact["points"])
-            outlines.append(points + 0.002 * np.array(contact["normal"]))
-            for point in points:
-                cones.append((point, np.array(contact["normal"]), contact["mu"], 0.08))
-    # forces: resultant of every contact at its centre, held per knot
-    knot = np.clip(
-        np.searchsorted(result_plan.t, motion.t, side="left"), 0, result_plan.n_knots - 1
-    )
-    forces = []
-    for i in knot:
-        phase = result_plan.phases[result_plan.phase[i]]
-        items = []
-        for c, contact in enumerate(phase["contacts"]):
-            force = evaluation.contact_forces[i, c]
-            if np.all(np.isfinite(force)):
-                items.append((np.mean(contact["points"], axis=0), force))
-        forces.append(items)
-    overlay = SceneOverlay(
-        boxes=terrain_scene_boxes(terrain),
-        com_path=result_plan.r,
-        footsteps=outlines,
-        friction_cones=cones,
-        force_scale=5e-4,
-    )
-    return overlay, forces
-
-
 def walk_plan_weights(objective: str = "robust", momentum_passes: int = 1):
     """The walk's CWC weights: ``(first plan, momentum re-plans)`` (:class:`CwcWeights`).
 
@@ -521,7 +485,8 @@ def run_walk(
             figures = _figures(plan, folder, dynamics)
             lap("files")
             if html:
-                _export_html(humanoid, plan, ground, evaluation, motion, folder.path("walk.html"))
+                _export_html(humanoid, plan, ground, evaluation, motion, folder.path("walk.html"),
+                             simulation)
                 lap("export")
         result.paths["plan"] = folder.final("plan.json")
         result.paths["motion"] = folder.final("motion.npz")
@@ -558,39 +523,25 @@ def _figures(plan, folder: OutputFolder, dynamics=None) -> dict:
     return names
 
 
-def _scene(humanoid, plan, terrain, evaluation, motion, host: str | None = None):
-    """A :class:`MotionViewer` with the walk's scene and animation.
+def _scene(humanoid, plan, terrain, evaluation, motion, host: str | None = None,
+           simulation=None):
+    """A :class:`MotionViewer` with the walk's scene and animation (the simulated robot too).
+
+    See :func:`~wholebody_cwc.viz.walk_scene.walk_scene`.
 
     ``host=None``: recorded in-process for the offline page (no server, no socket); otherwise a
     live Meshcat server listening on ``host`` only.
     """
-    from .viz.recorder import offline_visualizer, start_local_server
-    from .viz.viewer import MotionViewer
+    from .viz.scene import terrain_scene_boxes
+    from .viz.walk_scene import walk_scene
 
-    visual = humanoid.load_geometry("visual")
-    window = offline_visualizer() if host is None else start_local_server(host)
-    try:
-        viewer = MotionViewer(humanoid.model, visual, window)
-    except BaseException:
-        proc = getattr(window.window, "server_proc", None)
-        if proc is not None:
-            proc.kill()
-            proc.wait()
-        raise
-    overlay, forces = _overlay(plan, terrain, evaluation, motion)
-    viewer.add_overlay(overlay)
-    middle = plan.r.mean(axis=0)
-    viewer.set_camera(position=middle + [0.5, -2.4, 0.5], target=middle + [0, 0, -0.3])
-    try:
-        viewer.animate(motion.t, motion.q, overlay_forces=forces, fps=30)
-    except BaseException:
-        viewer.close()
-        raise
-    return viewer
+    return walk_scene(humanoid, plan, terrain_scene_boxes(terrain), evaluation, motion,
+                      simulation, host=host)
 
 
-def _export_html(humanoid, plan, terrain, evaluation, motion, path: Path) -> Path:
-    viewer = _scene(humanoid, plan, terrain, evaluation, motion)
+def _export_html(humanoid, plan, terrain, evaluation, motion, path: Path,
+                 simulation=None) -> Path:
+    viewer = _scene(humanoid, plan, terrain, evaluation, motion, simulation=simulation)
     try:
         return viewer.save_html(path)
     finally:
@@ -608,7 +559,8 @@ def show_live(result: WalkResult, wait: bool = True, host: str = "127.0.0.1"):
             serves every interface).
     """
     viewer = _scene(
-        result.robot, result.plan, result.terrain, result.evaluation, result.motion, host=host
+        result.robot, result.plan, result.terrain, result.evaluation, result.motion, host=host,
+        simulation=result.simulation,
     )
     print(f"live viewer: {viewer.viewer.url()} (press Enter to stop)")
     if not wait:

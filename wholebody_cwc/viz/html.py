@@ -18,7 +18,11 @@ if TYPE_CHECKING:  # pragma: no cover
 VIEWER_LINE = 'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));'
 COMMAND_MARK = 'fetch("data:application/octet-binary;base64,'
 
-def seek_script(n_commands: int, camera_target: list[float] | None = None) -> str:
+def seek_script(
+    n_commands: int,
+    camera_target: list[float] | None = None,
+    legend: list[tuple[int | None, str]] | None = None,
+) -> str:
     """JavaScript injected after the viewer creation in the static page.
 
     It makes the embedded meshcat commands run in document order (meshcat's page runs each one
@@ -27,11 +31,17 @@ def seek_script(n_commands: int, camera_target: list[float] | None = None) -> st
     transform overrides it); then it is seeked to ``?t=`` seconds and paused, or played. It holds
     the page's ``load`` event (an open, never closed ``document.open()`` in a hidden iframe)
     until the scene has been rendered for a few frames, or 30 s at most. ``camera_target``
-    (three.js y-up coordinates) becomes the orbit center.
+    (three.js y-up coordinates) becomes the orbit center. ``legend`` lines ``(0xRRGGBB or None,
+    text)`` are shown in the lower left corner.
+
+    Just before the load event is released (after the seek, before the last frames are drawn)
+    the page dispatches a ``wbc-ready`` event on ``window`` (``event.detail.seek``: the ``?t=``
+    value or NaN): a listener may inspect the three.js scene (``viewer.scene``), seek with
+    ``wbcSeek(t)`` (it must seek back), and its DOM changes are in ``chromium --dump-dom``.
     """
     return """
 (function () {
-  var total = %d, handled = 0, released = false, cameraTarget = %s;
+  var total = %d, handled = 0, released = false, cameraTarget = %s, legend = %s;
   var query = new URLSearchParams(window.location.search);
   var seek = query.has("t") ? parseFloat(query.get("t")) : NaN;
   window.wbcStatus = "loading";
@@ -74,8 +84,33 @@ def seek_script(n_commands: int, camera_target: list[float] | None = None) -> st
         animator.reset();
       }
     }
+    showLegend();
+    try {
+      window.dispatchEvent(new CustomEvent("wbc-ready", { detail: { seek: seek } }));
+    } catch (err) { console.error("wbc-ready listener", err); }
     viewer.set_dirty();
     afterFrames(3, function () { release(isNaN(seek) ? "playing" : "seeked"); });
+  }
+  function showLegend() {
+    if (!legend.length) { return; }
+    var box = document.createElement("div");
+    box.id = "wbc-legend";
+    box.style.cssText = "position:absolute;left:10px;bottom:10px;padding:6px 10px;" +
+      "background:rgba(255,255,255,0.85);border-radius:4px;font:13px/1.45 sans-serif;" +
+      "color:#111;pointer-events:none;";
+    legend.forEach(function (entry) {
+      var line = document.createElement("div");
+      if (entry[0] !== null) {
+        var swatch = document.createElement("span");
+        swatch.style.cssText = "display:inline-block;width:12px;height:12px;margin-right:6px;" +
+          "vertical-align:-1px;border-radius:2px;background:#" +
+          ("000000" + entry[0].toString(16)).slice(-6) + ";";
+        line.appendChild(swatch);
+      }
+      line.appendChild(document.createTextNode(entry[1]));
+      box.appendChild(line);
+    });
+    document.body.appendChild(box);
   }
   window.wbcSeek = function (t) {
     viewer.animator.pause();
@@ -127,7 +162,7 @@ def seek_script(n_commands: int, camera_target: list[float] | None = None) -> st
   };
   if (total === 0) { requestAnimationFrame(ready); }
 })();
-""" % (n_commands, json.dumps(camera_target))  # noqa: UP031 (JavaScript braces)
+""" % (n_commands, json.dumps(camera_target), json.dumps(legend or []))  # noqa: UP031
 
 
 

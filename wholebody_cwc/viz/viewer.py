@@ -46,6 +46,9 @@ from .scene import (
     CONE_COLOR,
     FOOTSTEP_COLOR,
     FORCE_COLOR,
+    SIM_ROBOT_COLOR,
+    SIM_ROBOT_OPACITY,
+    ForceSeries,
     SceneBox,
     SceneOverlay,
     as_array,
@@ -67,6 +70,9 @@ _MESHCAT_HINT = (
     "wholebody_cwc.visualization needs the 'meshcat' package (tested with 0.3.2): "
     "pip install 'meshcat>=0.3.2'"
 )
+
+#: Name of the arrow pool of :attr:`SceneOverlay.forces` and ``animate(overlay_forces=...)``.
+CONTACT_FORCES = "contact"
 
 #: Scale given to unused force arrows of the pool: small enough to be invisible, non-zero so
 #: that three.js can still invert the node matrix.
@@ -141,6 +147,7 @@ class MotionViewer:
         viewer: The meshcat visualizer.
         root_name: Scene-tree name of the robot.
         force_scale: Arrow length per newton [m/N] used for contact forces.
+        ghosts: Scene-tree names of the second robots added by :meth:`add_ghost`.
         animation: The last ``meshcat.animation.Animation`` set by :meth:`animate` (keys are
             frame indices at its ``default_framerate``), or ``None``.
     """
@@ -174,9 +181,12 @@ class MotionViewer:
         self._visual_data = pin.GeometryData(visual_model)
         self._overlay_root = f"{root_name}_overlay"
         self._overlays: list[SceneOverlay] = []
-        self._n_arrows = 0
+        self._pools: dict[str, tuple[int, int, float]] = {}  # name -> (count, color, width)
         self._n_overlay_items = 0
         self._camera_target: list[float] | None = None
+        self._legend: list[tuple[int | None, str]] = []
+        self._cone_activity: list[tuple[str, np.ndarray]] = []  # cone node, (K, 2) intervals
+        self.ghosts: dict[str, list[str]] = {}
         self.animation = None
 
         with warnings.catch_warnings():
@@ -188,6 +198,7 @@ class MotionViewer:
             loader.getViewerNodeName(g, pin.GeometryType.VISUAL)
             for g in visual_model.geometryObjects
         ]
+        self._loader = loader
         self._mesh_scales = [
             np.array(g.meshScale, dtype=float) for g in visual_model.geometryObjects
         ]
@@ -215,14 +226,61 @@ class MotionViewer:
         Args:
             q: Configuration vector (Pinocchio layout; free-flyer quaternion x y z w).
         """
-        q = self._check_q(q)
+        self._place(self._node_names, self._check_q(q))
+
+    def add_ghost(
+        self,
+        root_name: str = "simulated",
+        color: int = SIM_ROBOT_COLOR,
+        opacity: float = SIM_ROBOT_OPACITY,
+    ) -> None:
+        """Add a second copy of the robot, in one translucent colour, animated by :meth:`animate`.
+
+        Used for the simulated robot over the planned one. Its meshes are sent again (the page
+        grows by the robot's mesh size). Its node ``root_name`` can be hidden from the viewer's
+        controls (Scene folder).
+
+        Args:
+            root_name: Scene-tree name of the copy (a new name without ``/``).
+            color: Colour of every mesh, 0xRRGGBB.
+            opacity: Opacity in (0, 1].
+        """
+        if (not root_name or "/" in root_name or root_name in self.ghosts
+                or root_name in (self.root_name, self._overlay_root)):
+            raise InvalidInputError(f"ghost root_name {root_name!r} is empty, has '/' or is taken")
+        if not 0.0 < float(opacity) <= 1.0:
+            raise InvalidInputError(f"opacity must be in (0, 1], got {opacity}")
+        from pinocchio.visualize import MeshcatVisualizer
+
+        rgba = [((int(color) >> shift) & 0xFF) / 255.0 for shift in (16, 8, 0)] + [float(opacity)]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            loader = MeshcatVisualizer(self.model, None, self.visual_model)
+            loader.initViewer(viewer=self.viewer, open=False)
+            loader.loadViewerModel(rootNodeName=root_name, visual_color=rgba)
+        nodes = [
+            loader.getViewerNodeName(g, pin.GeometryType.VISUAL)
+            for g in self.visual_model.geometryObjects
+        ]
+        self.ghosts[root_name] = nodes
+        self._place(nodes, pin.neutral(self.model))
+
+    def _place(self, nodes: list[str], q: np.ndarray) -> None:
         pin.forwardKinematics(self.model, self._data, q)
         pin.updateGeometryPlacements(self.model, self._data, self.visual_model, self._visual_data)
-        for i, node in enumerate(self._node_names):
+        for i, node in enumerate(nodes):
             oMg = self._visual_data.oMg[i]
             self.viewer[node].set_transform(
                 homogeneous(oMg.rotation, oMg.translation, self._mesh_scales[i])
             )
+
+    def set_legend(self, entries: Sequence[tuple[int | None, str]]) -> None:
+        """Legend shown in the exported page's lower left corner.
+
+        Args:
+            entries: ``(color 0xRRGGBB or None, text)`` lines; a colour draws a swatch.
+        """
+        self._legend = [(None if c is None else int(c), str(text)) for c, text in entries]
 
     def set_camera(
         self, position: Sequence[float], target: Sequence[float] = (0.0, 0.0, 0.0)
@@ -309,11 +367,21 @@ class MotionViewer:
 
         for k, cone in enumerate(overlay.friction_cones):
             try:
-                apex, axis, mu, height = cone
+                apex, axis, mu, height, *active = cone
+                if len(active) > 1:
+                    raise ValueError
             except (TypeError, ValueError) as exc:
                 raise InvalidInputError(
-                    f"friction_cones[{k}] must be (apex, axis, mu, height), got {cone!r}"
+                    f"friction_cones[{k}] must be (apex, axis, mu, height[, active]), "
+                    f"got {cone!r}"
                 ) from exc
+            intervals = None
+            if active and active[0] is not None:
+                intervals = as_array(active[0], (-1, 2), f"friction_cones[{k}] active")
+                if np.any(intervals[:, 1] < intervals[:, 0]):
+                    raise InvalidInputError(
+                        f"friction_cones[{k}] active intervals must have start <= end [s]"
+                    )
             apex = as_array(apex, (3,), f"friction_cones[{k}] apex")
             axis = as_array(axis, (3,), f"friction_cones[{k}] axis")
             mu, height = float(mu), float(height)
@@ -330,12 +398,15 @@ class MotionViewer:
                 g.MeshLambertMaterial(color=CONE_COLOR, opacity=0.35, depthWrite=False),
             )
             node.set_transform(homogeneous(rotation_y_to(axis), apex + 0.5 * height * axis))
+            if intervals is not None:
+                cone_node = f"{self._overlay_root}/friction_cones/{self._n_overlay_items}"
+                self._cone_activity.append((cone_node, intervals))
 
         if overlay.forces:
             self.force_scale = float(overlay.force_scale)
             forces = self._check_forces(overlay.forces, None, "overlay.forces")
-            self._ensure_arrows(max(len(f) for f in forces))
-            self._show_arrows(forces[0])
+            self._ensure_arrows(CONTACT_FORCES, max(len(f) for f in forces), FORCE_COLOR)
+            self._show_arrows(CONTACT_FORCES, forces[0])
         self._overlays.append(overlay)
 
     def _check_forces(self, forces, n_samples: int | None, name: str):
@@ -363,36 +434,55 @@ class MotionViewer:
             out.append(items)
         return out
 
-    # Force arrows: a fixed pool of (shaft, head) nodes re-posed every animation frame.
-    _SHAFT_RADIUS = 0.006
-    _HEAD_RADIUS = 0.016
-    _HEAD_LENGTH = 0.045
+    # Force arrows: fixed pools of (shaft, head) nodes re-posed every animation frame, one pool
+    # (colour and thickness) per force series. They are drawn without depth test, over the
+    # robot (an arrow from a sole runs up through the foot and the shin, which would hide most
+    # of it), pool after pool in creation order (three.js renderOrder).
+    _SHAFT_RADIUS = 0.016
+    _HEAD_RADIUS = 0.04
+    _HEAD_LENGTH = 0.09
 
-    def _arrow_nodes(self, i: int) -> tuple[str, str]:
-        return (f"{self._overlay_root}/forces/{i}/shaft", f"{self._overlay_root}/forces/{i}/head")
+    def _arrow_nodes(self, pool: str, i: int) -> tuple[str, str]:
+        base = f"{self._overlay_root}/forces/{pool}/{i}"
+        return f"{base}/shaft", f"{base}/head"
 
-    def _ensure_arrows(self, n: int) -> None:
-        """Create arrow objects until the pool holds ``n``."""
+    def _ensure_arrows(self, pool: str, n: int, color: int, width: float = 1.0) -> None:
+        """Create arrow objects of ``color`` until the pool ``pool`` holds ``n``.
+
+        ``width`` scales the shaft and head radii (fixed by the pool's first call).
+        """
         g = _import_meshcat().geometry
-        material = g.MeshLambertMaterial(color=FORCE_COLOR)
-        while self._n_arrows < n:
-            shaft, head = self._arrow_nodes(self._n_arrows)
-            self.viewer[shaft].set_object(g.Cylinder(1.0, radius=self._SHAFT_RADIUS), material)
+        if not (math.isfinite(width) and width > 0):
+            raise InvalidInputError(f"arrow width must be positive, got {width}")
+        order = list(self._pools).index(pool) if pool in self._pools else len(self._pools)
+        count, pool_color, width = self._pools.get(pool, (0, int(color), float(width)))
+        material = g.MeshLambertMaterial(
+            color=pool_color, transparent=True, opacity=0.95, depthTest=False
+        )
+        while count < n:
+            shaft, head = self._arrow_nodes(pool, count)
+            self.viewer[shaft].set_object(
+                g.Cylinder(1.0, radius=width * self._SHAFT_RADIUS), material
+            )
             self.viewer[head].set_object(
-                g.Cylinder(self._HEAD_LENGTH, radiusTop=0.0, radiusBottom=self._HEAD_RADIUS),
+                g.Cylinder(self._HEAD_LENGTH, radiusTop=0.0,
+                           radiusBottom=width * self._HEAD_RADIUS),
                 material,
             )
-            self._n_arrows += 1
+            for node in (shaft, head):
+                self.viewer[f"{node}/<object>"].set_property("renderOrder", 10 + order)
+            count += 1
+        self._pools[pool] = (count, pool_color, width)
 
-    def _arrow_poses(self, items, rest: list[np.ndarray] | None = None):
-        """Pose of every pool arrow: list of (shaft (p, q, s), head (p, q, s)).
+    def _arrow_poses(self, pool: str, items, rest: list[np.ndarray] | None = None):
+        """Pose of every arrow of ``pool``: list of (shaft (p, q, s), head (p, q, s)).
 
         Unused arrows get a tiny scale. ``rest`` (updated in place) keeps, per arrow, the last
         point it was drawn at, where it is parked while hidden, so that three.js interpolation
         between frames never sweeps an arrow across the scene.
         """
         poses = []
-        for i in range(self._n_arrows):
+        for i in range(self._pools.get(pool, (0, 0, 1.0))[0]):
             anchor = np.zeros(3) if rest is None else rest[i]
             hidden = (anchor, np.array([0.0, 0.0, 0.0, 1.0]), np.full(3, _HIDDEN_SCALE))
             if i >= len(items):
@@ -415,9 +505,9 @@ class MotionViewer:
             poses.append((shaft, head))
         return poses
 
-    def _show_arrows(self, items) -> None:
-        for i, (shaft, head) in enumerate(self._arrow_poses(items)):
-            for node, (p, quat, s) in zip(self._arrow_nodes(i), (shaft, head), strict=True):
+    def _show_arrows(self, pool: str, items) -> None:
+        for i, (shaft, head) in enumerate(self._arrow_poses(pool, items)):
+            for node, (p, quat, s) in zip(self._arrow_nodes(pool, i), (shaft, head), strict=True):
                 R = pin.Quaternion(quat[3], quat[0], quat[1], quat[2]).toRotationMatrix()
                 self.viewer[node].set_transform(homogeneous(R, p, s))
 
@@ -432,18 +522,38 @@ class MotionViewer:
         taus = [k / fps for k in range(n_full + 1)]
         if duration - taus[-1] > 1e-9:
             taus.append(duration)  # exact end, at a fractional frame index
-        rel = t - t[0]
+        taus = np.array(taus)
+        configs, samples = self._configs_at(t[0] + taus, t, q)
+        return taus, configs, samples
+
+    def _configs_at(self, times: np.ndarray, t: np.ndarray, q: np.ndarray):
+        """Configurations of ``q(t)`` at ``times`` [s] (interpolated; held before and after).
+
+        Returns the configurations and, per time, the index of the sample at or before it
+        (0 before the first).
+        """
         configs, samples = [], []
-        for tau in taus:
-            i = int(np.searchsorted(rel, tau + 1e-12, side="right")) - 1
+        for time in times:
+            i = int(np.searchsorted(t, time + 1e-12, side="right")) - 1
             i = min(max(i, 0), len(t) - 1)
             samples.append(i)
-            if i >= len(t) - 1:
-                configs.append(q[-1].copy())
+            if i >= len(t) - 1 or time <= t[0]:
+                configs.append(q[i].copy())
                 continue
-            alpha = (tau - rel[i]) / (rel[i + 1] - rel[i])
+            alpha = (time - t[i]) / (t[i + 1] - t[i])
             configs.append(pin.interpolate(self.model, q[i], q[i + 1], float(np.clip(alpha, 0, 1))))
-        return np.array(taus), configs, samples
+        return configs, samples
+
+    def _check_motion(self, t, q, name: str) -> tuple[np.ndarray, np.ndarray]:
+        t = as_array(t, (-1,), f"{name} t")
+        q = as_array(q, (-1, self.model.nq), f"{name} q")
+        if len(t) == 0 or len(q) != len(t):
+            raise InvalidInputError(
+                f"{name}: t and q must have the same non-zero length, got {len(t)}, {len(q)}"
+            )
+        if len(t) > 1 and np.any(np.diff(t) <= 0):
+            raise InvalidInputError(f"{name}: t must be strictly increasing")
+        return t, q
 
     def animate(
         self,
@@ -455,6 +565,8 @@ class MotionViewer:
         force_scale: float | None = None,
         play: bool = True,
         repetitions: int = 1,
+        ghosts: dict[str, tuple[np.ndarray, np.ndarray]] | None = None,
+        force_series: Sequence[ForceSeries] = (),
     ) -> int:
         """Set a real-time animation of the motion ``q(t)`` (and of the contact forces).
 
@@ -463,18 +575,25 @@ class MotionViewer:
         ``t[-1]``), so that the browser plays it at real time: animation time ``s`` shows the
         motion at ``t[0] + s``. Each geometry is animated through its position, rotation and
         signed scale (mirrored meshes stay right). Forces are held from sample ``i`` until
-        sample ``i + 1``.
+        sample ``i + 1``. Friction cones given with ``active`` intervals are visible only
+        inside them (an animated ``visible`` property).
 
         Args:
             t: Sample times, shape (N,) [s], strictly increasing.
             q: Configurations, shape (N, nq).
             overlay_forces: Contact forces, one list of ``(point (3,) [m], force (3,) [N])`` per
-                sample. ``None`` uses the forces of the overlays added so far, if their length
-                matches N.
+                sample, drawn in :data:`~wholebody_cwc.viz.scene.FORCE_COLOR`. ``None`` uses
+                the forces of the overlays added so far, if their length matches N.
             fps: Frames per second of the resampled animation.
             force_scale: Arrow length per newton [m/N]; ``None`` keeps :attr:`force_scale`.
             play: Start playing as soon as a browser loads the scene.
             repetitions: How many times the animation plays.
+            ghosts: Motions of the robots added by :meth:`add_ghost`, ``{name: (t (M,) [s],
+                q (M, nq))}`` on the same clock as ``t`` (each held at its first / last
+                configuration outside its own time span).
+            force_series: More forces, each on its own time base and in its own colour
+                (:class:`~wholebody_cwc.viz.scene.ForceSeries`; no arrow before its first
+                sample).
 
         Returns:
             The number of animation frames.
@@ -483,14 +602,7 @@ class MotionViewer:
             InvalidInputError: On malformed times, configurations or forces.
         """
         meshcat = _import_meshcat()
-        t = as_array(t, (-1,), "t")
-        q = as_array(q, (-1, self.model.nq), "q")
-        if len(t) == 0 or len(q) != len(t):
-            raise InvalidInputError(
-                f"t and q must have the same non-zero length, got {len(t)}, {len(q)}"
-            )
-        if len(t) > 1 and np.any(np.diff(t) <= 0):
-            raise InvalidInputError("t must be strictly increasing")
+        t, q = self._check_motion(t, q, "motion")
         if not (math.isfinite(fps) and fps > 0):
             raise InvalidInputError(f"fps must be positive, got {fps}")
         if force_scale is not None:
@@ -505,12 +617,48 @@ class MotionViewer:
                     "overlay forces do not match the number of samples of t; not animated",
                     stacklevel=2,
                 )
-        forces = None
+        series: list[tuple[str, np.ndarray, list]] = []
         if overlay_forces is not None:
             forces = self._check_forces(overlay_forces, len(t), "overlay_forces")
-            self._ensure_arrows(max((len(f) for f in forces), default=0))
+            self._ensure_arrows(CONTACT_FORCES, max((len(f) for f in forces), default=0),
+                                FORCE_COLOR)
+            series.append((CONTACT_FORCES, t, forces))
+        for k, extra in enumerate(force_series):
+            if not isinstance(extra, ForceSeries) or not extra.name or "/" in extra.name:
+                raise InvalidInputError(
+                    f"force_series[{k}] must be a ForceSeries with a name without '/'"
+                )
+            if extra.name == CONTACT_FORCES and overlay_forces is not None or any(
+                extra.name == name for name, _, _ in series
+            ):
+                raise InvalidInputError(f"force_series[{k}]: name {extra.name!r} is used twice")
+            times = as_array(extra.t, (-1,), f"force_series[{k}].t")
+            if len(times) > 1 and np.any(np.diff(times) <= 0):
+                raise InvalidInputError(f"force_series[{k}].t must be strictly increasing")
+            forces = self._check_forces(extra.forces, len(times), f"force_series[{k}].forces")
+            self._ensure_arrows(extra.name, max((len(f) for f in forces), default=0),
+                                extra.color, extra.width)
+            series.append((extra.name, times, forces))
+        ghost_motions = {}
+        for name, motion in (ghosts or {}).items():
+            if name not in self.ghosts:
+                raise InvalidInputError(f"ghosts: {name!r} was not added by add_ghost")
+            try:
+                ghost_t, ghost_q = motion
+            except (TypeError, ValueError) as exc:
+                raise InvalidInputError(f"ghosts[{name!r}] must be (t, q)") from exc
+            ghost_motions[name] = self._check_motion(ghost_t, ghost_q, f"ghosts[{name!r}]")
 
-        taus, configs, samples = self._resample(t, q, fps)
+        taus, configs, _ = self._resample(t, q, fps)
+        times = t[0] + taus
+        ghost_configs = {
+            name: self._configs_at(times, *motion)[0] for name, motion in ghost_motions.items()
+        }
+        # per force series and frame: the sample shown (-1: before the first sample, none)
+        shown = [
+            (name, forces, np.searchsorted(st, times + 1e-12, side="right") - 1)
+            for name, st, forces in series
+        ]
         anim = meshcat.animation.Animation(default_framerate=fps)
         last_quat: dict[str, np.ndarray] = {}
 
@@ -525,24 +673,49 @@ class MotionViewer:
                 fv.set_property("scale", "vector3", [float(x) for x in s])
 
         n_frames = len(taus)
-        rest = [np.zeros(3) for _ in range(self._n_arrows)]
-        if forces is not None:  # park each arrow at its first point from the start
+        rests = {}
+        for name, forces, _ in shown:  # park each arrow at its first point from the start
+            rest = [np.zeros(3) for _ in range(self._pools[name][0])]
             for frame in reversed(forces):
                 for i, (point, _) in enumerate(frame):
                     rest[i] = point
-        for k, (tau, qk) in enumerate(zip(taus, configs, strict=True)):
+            rests[name] = rest
+        robots = [(self._node_names, configs)] + [
+            (self.ghosts[name], ghost_configs[name]) for name in ghost_configs
+        ]
+        for k, tau in enumerate(taus):
             frame_vis = anim.at_frame(self.viewer, float(tau * fps))
             # Mesh scales are constant: keys at the first and the last frame are enough.
             ends = k == 0 or k == n_frames - 1
-            for node, pose in zip(self._node_names, self._geometry_poses(qk), strict=True):
-                put(frame_vis, node, pose, ends)
-            if forces is not None:
-                for i, (shaft, head) in enumerate(self._arrow_poses(forces[samples[k]], rest)):
-                    shaft_node, head_node = self._arrow_nodes(i)
+            for nodes, robot_configs in robots:
+                for node, pose in zip(nodes, self._geometry_poses(robot_configs[k]), strict=True):
+                    put(frame_vis, node, pose, ends)
+            for name, forces, index in shown:
+                items = forces[index[k]] if index[k] >= 0 else []
+                for i, (shaft, head) in enumerate(self._arrow_poses(name, items, rests[name])):
+                    shaft_node, head_node = self._arrow_nodes(name, i)
                     put(frame_vis, shaft_node, shaft, True)
                     put(frame_vis, head_node, head, True)
+        # Cones with active intervals: a discrete visible track, keyed where it changes.
+        for node, intervals in self._cone_activity:
+            visible = np.any(
+                (times[:, None] >= intervals[:, 0] - 1e-9)
+                & (times[:, None] <= intervals[:, 1] + 1e-9),
+                axis=1,
+            )
+            for k in range(n_frames):
+                if k in (0, n_frames - 1) or visible[k] != visible[k - 1]:
+                    anim.at_frame(self.viewer, float(taus[k] * fps))[node].set_property(
+                        "visible", "boolean", bool(visible[k])
+                    )
+            self.viewer[node].set_property("visible", bool(visible[0]))
         self.display(configs[0])
-        self._show_arrows(forces[0] if forces is not None else [])
+        for name in ghost_configs:
+            self._place(self.ghosts[name], ghost_configs[name][0])
+        for name in self._pools:
+            first = [(n, f, i) for n, f, i in shown if n == name]
+            items = first[0][1][first[0][2][0]] if first and first[0][2][0] >= 0 else []
+            self._show_arrows(name, items)
         self.viewer.set_animation(anim, play=play, repetitions=int(repetitions))
         self.animation = anim
         return n_frames
@@ -572,7 +745,7 @@ class MotionViewer:
                 stacklevel=2,
             )
             return html
-        script = seek_script(html.count(COMMAND_MARK), self._camera_target)
+        script = seek_script(html.count(COMMAND_MARK), self._camera_target, self._legend)
         return html.replace(VIEWER_LINE, VIEWER_LINE + script, 1)
 
     def save_html(self, path: str | Path) -> Path:
