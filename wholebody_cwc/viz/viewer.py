@@ -91,6 +91,24 @@ def _import_meshcat():
 
 
 
+def _ordered_mesh(geometry, material, render_order: int):
+    """A meshcat Mesh whose three.js ``renderOrder`` is ``render_order``.
+
+    meshcat lower-cases property names (``set_property("renderOrder")`` sets ``renderorder``),
+    so the order goes into the object's JSON, which three.js's ObjectLoader reads.
+    """
+    mesh = _import_meshcat().geometry.Mesh(geometry, material)
+    lower = mesh.lower
+
+    def lowered():
+        data = lower()
+        data["object"]["renderOrder"] = int(render_order)
+        return data
+
+    mesh.lower = lowered
+    return mesh
+
+
 def load_visual_model(
     model: pin.Model,
     urdf_path: str | Path,
@@ -461,16 +479,15 @@ class MotionViewer:
         )
         while count < n:
             shaft, head = self._arrow_nodes(pool, count)
-            self.viewer[shaft].set_object(
-                g.Cylinder(1.0, radius=width * self._SHAFT_RADIUS), material
-            )
-            self.viewer[head].set_object(
+            self.viewer[shaft].set_object(_ordered_mesh(
+                g.Cylinder(1.0, radius=width * self._SHAFT_RADIUS), material, 10 + order
+            ))
+            self.viewer[head].set_object(_ordered_mesh(
                 g.Cylinder(self._HEAD_LENGTH, radiusTop=0.0,
                            radiusBottom=width * self._HEAD_RADIUS),
                 material,
-            )
-            for node in (shaft, head):
-                self.viewer[f"{node}/<object>"].set_property("renderOrder", 10 + order)
+                10 + order,
+            ))
             count += 1
         self._pools[pool] = (count, pool_color, width)
 
