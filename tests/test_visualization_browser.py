@@ -431,15 +431,14 @@ def walk_pages(tmp_path_factory):
     """A 2-step Talos walk (then ``simulate DIR``) and a 2-step G1 walk without simulation."""
     from wholebody_cwc.fileio import verify_manifest
     from wholebody_cwc.sim import SimulationSettings
-    from wholebody_cwc.sim.folder import simulate_folder
-    from wholebody_cwc.walk import run_walk
+    from wholebody_cwc.walk import run_walk, simulate_walk_folder
 
     out = tmp_path_factory.mktemp("walks")
     start = time.perf_counter()
     talos, g1 = out / "talos", out / "g1"
     run_walk("talos", "flat", steps=2, out=talos, progress=False, simulate=False)
     before = _page_commands(talos / "walk.html")
-    simulate_folder(talos, SimulationSettings(duration=SIM_DURATION), progress=False)
+    simulate_walk_folder(talos, SimulationSettings(duration=SIM_DURATION), progress=False)
     assert verify_manifest(talos) == []  # the re-written walk.html is in the manifest
     run_walk("g1", "flat", steps=2, out=g1, progress=False, simulate=False)
     return {"talos": talos, "g1": g1, "talos_before_sim": before,

@@ -184,8 +184,8 @@ def _walk(args) -> int:
 
 
 def _simulate(args) -> int:
-    from .sim.folder import simulate_folder
     from .sim.simulation import Push, SimulationSettings
+    from .walk import simulate_walk_folder
 
     settings = SimulationSettings(
         control_period=1.0 / args.control_rate,
@@ -193,7 +193,7 @@ def _simulate(args) -> int:
         pushes=tuple(Push(time, impulse) for time, impulse in args.push or ()),
     )
     html = not args.no_html and (args.dir / "walk.html").is_file()
-    result = simulate_folder(args.dir, settings, progress=True, html=html)
+    result = simulate_walk_folder(args.dir, settings, progress=True, html=html)
     print(result.verdict())
     print(f"wrote {args.dir / 'sim.npz'}, {args.dir / 'sim.json'}"
           + (f", {args.dir / 'walk.html'} (with the simulated robot)" if html else ""))

@@ -548,6 +548,47 @@ def _export_html(humanoid, plan, terrain, evaluation, motion, path: Path,
         viewer.close()
 
 
+def simulate_walk_folder(folder, settings=None, progress: bool = True, html: bool = True):
+    """What ``wholebody-cwc simulate DIR`` runs: simulate a walk's folder, re-write its page.
+
+    :func:`~wholebody_cwc.sim.folder.simulate_folder` writes ``sim.npz`` and ``sim.json``;
+    then, when ``html`` and the folder has a ``walk.html``, the page is re-written with the
+    simulated robot (:func:`~wholebody_cwc.viz.walk_scene.walk_scene`; atomically) and recorded
+    in the folder's manifest.
+
+    Args:
+        folder: A ``wholebody-cwc walk`` output folder.
+        settings: :class:`~wholebody_cwc.sim.SimulationSettings` (None: defaults).
+        progress: Progress bars.
+        html: Re-write ``walk.html`` (if the folder has one).
+
+    Returns:
+        The :class:`~wholebody_cwc.sim.simulation.SimulationResult`.
+    """
+    from .fileio import check_output_file
+    from .planning.evaluation import evaluate_plan
+    from .sim.folder import add_to_manifest, load_walk_folder, simulate_folder
+    from .viz.walk_scene import ground_scene_boxes, write_walk_html
+
+    folder = Path(folder)
+    page = folder / "walk.html"
+    html = html and page.is_file()
+    if html:
+        check_output_file(page, "animation file", "DIR")
+    simulation = simulate_folder(folder, settings, progress=progress)
+    if html:
+        humanoid, plan, motion, boxes = load_walk_folder(folder)
+        if boxes is None:  # no terrain.json: the flat floor the simulation used
+            from .contact.terrain import Terrain
+            from .sim.model import ground_boxes
+
+            boxes = ground_boxes(Terrain.flat())
+        write_walk_html(humanoid, plan, ground_scene_boxes(boxes), evaluate_plan(plan), motion,
+                        page, simulation)
+        add_to_manifest(folder, ["walk.html"])
+    return simulation
+
+
 def show_live(result: WalkResult, wait: bool = True, host: str = "127.0.0.1"):
     """Show a walk in a live Meshcat viewer (prints its URL; the animation loops on request).
 

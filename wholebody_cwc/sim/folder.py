@@ -1,7 +1,6 @@
 """Simulate a walk's output folder (what ``wholebody-cwc simulate DIR`` runs).
 
-``plan.json`` + ``motion.npz`` (+ ``terrain.json``) in, ``sim.npz`` + ``sim.json`` out, and
-``walk.html`` re-written with the simulated robot when the folder has one.
+``plan.json`` + ``motion.npz`` (+ ``terrain.json``) in, ``sim.npz`` + ``sim.json`` out.
 
 ``terrain.json`` (written by ``wholebody-cwc walk``) holds the terrain's boxes with their μ
 (:class:`~.model.GroundBox`); a folder without it is simulated on a flat floor at z = 0, which
@@ -126,16 +125,13 @@ def add_to_manifest(folder, names: list[str]) -> None:
     atomic_write(folder / MANIFEST_NAME, dumps_json(manifest) + "\n")
 
 
-def simulate_folder(folder, settings=None, progress: bool = True, html: bool = True):
+def simulate_folder(folder, settings=None, progress: bool = True):
     """Simulate the walk in ``folder`` and write ``sim.npz`` and ``sim.json`` there.
 
     Args:
         folder: A ``wholebody-cwc walk`` output folder.
         settings: :class:`~.simulation.SimulationSettings` (None: defaults).
         progress: Progress bars (dynamics and simulation).
-        html: Re-write the folder's ``walk.html`` (if it has one) with the simulated robot
-            (:func:`~wholebody_cwc.viz.walk_scene.walk_scene`); atomically, like the other
-            files, and recorded in the manifest.
 
     Returns:
         The :class:`~.simulation.SimulationResult`.
@@ -145,28 +141,9 @@ def simulate_folder(folder, settings=None, progress: bool = True, html: bool = T
 
     folder = Path(folder)
     humanoid, plan, motion, boxes = load_walk_folder(folder)
-    names = ["sim.npz", "sim.json"]
-    if html and (folder / "walk.html").is_file():
-        names.append("walk.html")
-    for name in names:
+    for name in ("sim.npz", "sim.json"):
         check_output_file(folder / name, "simulation file", "DIR")
     result = simulate(humanoid, plan, motion, boxes, settings=settings, progress=progress)
     result.save(folder / "sim.npz", folder / "sim.json")
-    if "walk.html" in names:
-        _write_html(folder, humanoid, plan, motion, boxes, result)
-    add_to_manifest(folder, names)
+    add_to_manifest(folder, ["sim.npz", "sim.json"])
     return result
-
-
-def _write_html(folder: Path, humanoid, plan, motion, boxes, simulation) -> None:
-    """``walk.html`` of the folder's walk with the simulated robot (terrain from its boxes)."""
-    from ..planning.evaluation import evaluate_plan
-    from ..viz.walk_scene import ground_scene_boxes, write_walk_html
-
-    if boxes is None:  # no terrain.json: the flat floor the simulation used
-        from ..contact.terrain import Terrain
-        from .model import ground_boxes
-
-        boxes = ground_boxes(Terrain.flat())
-    write_walk_html(humanoid, plan, ground_scene_boxes(boxes), evaluate_plan(plan), motion,
-                    folder / "walk.html", simulation)
