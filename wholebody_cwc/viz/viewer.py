@@ -217,6 +217,7 @@ class MotionViewer:
             for g in visual_model.geometryObjects
         ]
         self._loader = loader
+        self._signed_scales: list[tuple[np.ndarray, np.ndarray]] | None = None
         self._mesh_scales = [
             np.array(g.meshScale, dtype=float) for g in visual_model.geometryObjects
         ]
@@ -233,10 +234,21 @@ class MotionViewer:
         """(translation, quaternion xyzw, signed scale) of every visual geometry at ``q``."""
         pin.forwardKinematics(self.model, self._data, q)
         pin.updateGeometryPlacements(self.model, self._data, self.visual_model, self._visual_data)
-        return [
-            decompose_scaled_placement(self._visual_data.oMg[i], self._mesh_scales[i])
-            for i in range(self.visual_model.ngeoms)
-        ]
+        if self._signed_scales is None:  # constant per geometry: decomposed once
+            self._signed_scales = []
+            for i in range(self.visual_model.ngeoms):
+                _, _, signed = decompose_scaled_placement(
+                    self._visual_data.oMg[i], self._mesh_scales[i]
+                )
+                # R diag(mesh scale) = (R diag(mesh scale / signed)) diag(signed)
+                self._signed_scales.append((np.diag(self._mesh_scales[i] / signed), signed))
+        poses = []
+        for i, (flip, signed) in enumerate(self._signed_scales):
+            oMg = self._visual_data.oMg[i]
+            quat = pin.Quaternion(oMg.rotation @ flip)
+            quat.normalize()
+            poses.append((oMg.translation.copy(), np.array(quat.coeffs()), signed))
+        return poses
 
     def display(self, q: np.ndarray) -> None:
         """Place the robot at configuration ``q`` (shape (nq,)).
