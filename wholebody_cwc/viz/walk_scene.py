@@ -148,6 +148,9 @@ def walk_overlay(plan, boxes: list[SceneBox], evaluation, force_scale: float):
 def simulated_forces(humanoid, simulation) -> ForceSeries:
     """The simulated ground force of each touching foot at its sole centre, per sample.
 
+    One empty sample follows the last one (a sampling period later): a simulation that stopped
+    early (a fall) shows no force after its end.
+
     Args:
         humanoid: The robot (its sole frames and rectangle).
         simulation: A :class:`~wholebody_cwc.sim.simulation.SimulationResult` (``t`` [s],
@@ -161,8 +164,11 @@ def simulated_forces(humanoid, simulation) -> ForceSeries:
                 centre = humanoid.sole_corners(simulation.q[k], foot).mean(axis=0)
                 items.append((centre, np.asarray(simulation.foot_force[k, f], dtype=float)))
         forces.append(items)
-    return ForceSeries("simulated", np.asarray(simulation.t, dtype=float), forces,
-                       SIM_FORCE_COLOR, width=0.55)
+    times = np.asarray(simulation.t, dtype=float)
+    period = float(np.median(np.diff(times))) if len(times) > 1 else 0.01
+    times = np.append(times, times[-1] + period)
+    forces.append([])
+    return ForceSeries("simulated", times, forces, SIM_FORCE_COLOR, width=0.55)
 
 
 def _legend(humanoid, force_scale: float, simulation) -> list[tuple[int | None, str]]:
@@ -172,8 +178,10 @@ def _legend(humanoid, force_scale: float, simulation) -> list[tuple[int | None, 
     ]
     if simulation is not None:
         metrics = getattr(simulation, "metrics", {}) or {}
+        success = getattr(simulation, "success", True)
         state = (f"fell at {metrics['fall_time_s']:.2f} s" if metrics.get("fell")
-                 else "walked" if "fell" in metrics else "")
+                 else ("walked" if success else "walked, bars missed") if "fell" in metrics
+                 else "")
         lines.append((SIM_ROBOT_COLOR, "simulated in MuJoCo (translucent)"
                       + (f": {state}" if state else "")))
     lines.append((FORCE_COLOR, f"planned contact force (arrow 1 m = {per_metre:.0f} N)"))
