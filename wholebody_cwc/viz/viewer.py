@@ -216,7 +216,6 @@ class MotionViewer:
             loader.getViewerNodeName(g, pin.GeometryType.VISUAL)
             for g in visual_model.geometryObjects
         ]
-        self._loader = loader
         self._signed_scales: list[tuple[np.ndarray, np.ndarray]] | None = None
         self._mesh_scales = [
             np.array(g.meshScale, dtype=float) for g in visual_model.geometryObjects
