@@ -282,11 +282,29 @@ class MotionViewer:
         from pinocchio.visualize import MeshcatVisualizer
 
         rgba = [((int(color) >> shift) & 0xFF) / 255.0 for shift in (16, 8, 0)] + [float(opacity)]
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", DeprecationWarning)
-            loader = MeshcatVisualizer(self.model, None, self.visual_model)
-            loader.initViewer(viewer=self.viewer, open=False)
-            loader.loadViewerModel(rootNodeName=root_name, visual_color=rgba)
+        # Where the copy coincides with the robot (a simulation that tracks the plan), both
+        # surfaces have the same depth and z-fight (blotches that change with the view): the
+        # copy's materials get a polygon offset towards the camera.
+        window = self.viewer.window
+        send = window.send
+
+        def send_translucent(command):
+            material = getattr(getattr(command, "object", None), "material", None)
+            if isinstance(getattr(material, "properties", None), dict):
+                material.properties.update(
+                    polygonOffset=True, polygonOffsetFactor=-2.0, polygonOffsetUnits=-4.0
+                )
+            return send(command)
+
+        window.send = send_translucent
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", DeprecationWarning)
+                loader = MeshcatVisualizer(self.model, None, self.visual_model)
+                loader.initViewer(viewer=self.viewer, open=False)
+                loader.loadViewerModel(rootNodeName=root_name, visual_color=rgba)
+        finally:
+            window.send = send
         nodes = [
             loader.getViewerNodeName(g, pin.GeometryType.VISUAL)
             for g in self.visual_model.geometryObjects
