@@ -460,26 +460,35 @@ def slip_figures(rows: list[dict], folder) -> dict:
     for ax, ((robot, terrain), group) in zip(axes[0], sorted(groups.items()), strict=True):
         for planner in sorted({r["planner"] for r in group}):
             mine = sorted((r for r in group if r["planner"] == planner), key=lambda r: r["mu"])
-            ax.plot([r["mu"] for r in mine], [r["max_slip_m"] * 1e3 for r in mine], "o-",
-                    label=planner)
+            ax.plot([r["mu"] for r in mine], [max(r["max_slip_m"], 1e-5) * 1e3 for r in mine],
+                    "o-", label=planner)
             for r in mine:
                 if r["fell"]:
-                    ax.plot(r["mu"], r["max_slip_m"] * 1e3, "kx", ms=9)
+                    ax.plot(r["mu"], max(r["max_slip_m"], 1e-5) * 1e3, "kx", ms=9)
         ax.axhline(SLIP_LIMIT * 1e3, color="grey", ls=":", lw=1)
         ax.set(title=f"{robot}, {terrain} (x: fell)", xlabel="ground friction mu",
-               ylabel="largest slip in a step [mm]", yscale="symlog")
+               ylabel="largest slip in a step [mm]", yscale="log")
         ax.legend(fontsize=7)
     fig.tight_layout()
     paths["slip_vs_mu"] = _save(fig, folder / "slip_vs_mu.png")
     fig, axes = plt.subplots(1, len(groups), figsize=(5 * len(groups), 3.6), squeeze=False)
     for ax, ((robot, terrain), group) in zip(axes[0], sorted(groups.items()), strict=True):
         mu = min(r["mu"] for r in group)
-        for planner in sorted({r["planner"] for r in group}):
+        planners = sorted({r["planner"] for r in group})
+        width = 0.8 / len(planners)
+        labels: list[str] = []
+        for k, planner in enumerate(planners):
             row = next(r for r in group if r["planner"] == planner and r["mu"] == mu)
-            ax.plot([s["start_s"] for s in row["slips"]],
-                    [s["slip_m"] * 1e3 for s in row["slips"]], "o-", label=planner)
-        ax.set(title=f"{robot}, {terrain}, mu = {mu:g}", xlabel="stance start [s]",
-               ylabel="slip in the stance [mm]", yscale="symlog")
+            names = [f"{s['foot'][0].upper()}{s['step']}" for s in row["slips"]]
+            labels = names if len(names) > len(labels) else labels
+            ax.bar(np.arange(len(names)) + (k - (len(planners) - 1) / 2) * width,
+                   [s["slip_m"] * 1e3 for s in row["slips"]], width,
+                   label=planner + (" (fell)" if row["fell"] else ""))
+        ax.axhline(SLIP_LIMIT * 1e3, color="grey", ls=":", lw=1)
+        ax.set_xticks(np.arange(len(labels)), labels)
+        ax.set(title=f"{robot}, {terrain}, ground mu = {mu:g} (planned {group[0]['mu_plan']:g})",
+               xlabel="stance, in time order (L/R foot, its step)",
+               ylabel="slip in the stance [mm]")
         ax.legend(fontsize=7)
     fig.tight_layout()
     paths["slip_per_step"] = _save(fig, folder / "slip_per_step.png")
