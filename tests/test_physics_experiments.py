@@ -109,3 +109,16 @@ def test_a_push_the_cwc_plan_survives_and_a_larger_one_it_does_not(talos_case):
     assert small["max_slip_m"] <= pe.PUSH_SLIP_LIMIT
     large = pe.simulate_push(talos_case, "mid-single", (0.0, 150.0, 0.0))
     assert not large["survived"] and large["fell"], large
+
+
+def test_the_experiment_command_refuses_bad_options(tmp_path, capsys):
+    from wholebody_cwc.cli import main
+
+    assert main(["experiment", "push", "--planner", "lqr", "--out", str(tmp_path / "a")]) == 2
+    assert "planner ['lqr']" in capsys.readouterr().err
+    assert main(["experiment", "slip", "--quick", "--mu", "-0.2", "--out",
+                 str(tmp_path / "b")]) == 2
+    assert "mu = -0.2" in capsys.readouterr().err
+    assert main(["experiment", "slip", "--quick", "--scheduler", "tcp://127.0.0.1:9",
+                 "--out", str(tmp_path / "c")]) == 2
+    assert "no Dask scheduler answers at 'tcp://127.0.0.1:9'" in capsys.readouterr().err
