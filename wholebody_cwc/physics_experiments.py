@@ -176,6 +176,15 @@ def _load_case(folder: str):
     return humanoid, plan, motion, boxes, motion.dynamics(humanoid, plan)
 
 
+@functools.lru_cache(maxsize=8)
+def _sim_model(folder: str, friction_scale: float):
+    """The MuJoCo model of a prepared case's terrain at ``friction_scale`` (cached a worker)."""
+    from .sim.model import build_sim_model
+
+    humanoid, _, _, boxes, _ = _load_case(folder)
+    return build_sim_model(humanoid, boxes, friction_scale=friction_scale)
+
+
 def slip_task(folder: str, mu: float, robot: str, terrain: str, planner: str) -> dict:
     """Simulate a prepared walk on ground of friction ``mu`` (a sweep task).
 
@@ -191,7 +200,8 @@ def slip_task(folder: str, mu: float, robot: str, terrain: str, planner: str) ->
     humanoid, plan, motion, boxes, dynamics = _load_case(folder)
     mu_plan = _plan_mu(plan)
     settings = SimulationSettings(friction_scale=mu / mu_plan)
-    result = simulate(humanoid, plan, motion, boxes, dynamics, settings)
+    result = simulate(humanoid, plan, motion, boxes, dynamics, settings,
+                      sim_model=_sim_model(folder, settings.friction_scale))
     slips = simulation_slips(humanoid, result)
     max_slip = max((s["slip_m"] for s in slips), default=0.0)
     metrics = result.metrics
@@ -278,7 +288,8 @@ def simulate_push(folder: str, phase: str, impulse) -> dict:
     humanoid, plan, motion, boxes, dynamics = _load_case(folder)
     time = push_times(plan)[phase]
     settings = SimulationSettings(pushes=(Push(time, tuple(float(x) for x in impulse)),))
-    result = simulate(humanoid, plan, motion, boxes, dynamics, settings)
+    result = simulate(humanoid, plan, motion, boxes, dynamics, settings,
+                      sim_model=_sim_model(folder, settings.friction_scale))
     return {**push_outcome(humanoid, motion, result), "push_time_s": time}
 
 
