@@ -1,16 +1,21 @@
 """Task-space inverse dynamics: one small dense QP a control step, solved by ProxSuite.
 
-The decision variables are the generalized accelerations ``a`` (nv) and the contact forces
-``f = m|g| f̂`` at the sole corners (3 per corner, world axes; scaled by the weight m|g| for
-conditioning): ``x = [a; f̂]``. The joint torques are implied by the dynamics,
-``τ = M_j a + h_j - J_j^T f`` (the actuated rows), and the six unactuated rows are the
-constraint (the Newton–Euler equations of the base, whose sum over the robot is the centroidal
-dynamics of eq. 4 of the paper)::
+The physical unknowns are the generalized accelerations ``a = [a_b; a_j]`` (nv: 6 of the
+floating base, nv - 6 of the joints) and the contact forces ``f = m|g| f̂`` at the sole corners
+(3 per corner, world axes; scaled by the weight m|g| for conditioning). The six unactuated rows
+of the dynamics, ``M_b a + h_b = J_b^T f`` (the Newton–Euler equations of the base, whose sum
+over the robot is the centroidal dynamics of eq. 4 of the paper), are **solved for the base
+acceleration** and eliminated::
 
-    min_x   Σ_tasks w_i |J_i a + J̇_i v - a*_i|²  +  w_f |f̂ - f̂_ff|²  +  w_τ |τ(x) - τ_ff|² / τ_s²
-            +  ε |a|²
-    s.t.    M_b a + h_b = J_b^T f                                   (floating base, 6 rows)
-            -τ_max <= M_j a + h_j - J_j^T f <= τ_max                (URDF effort limits)
+    a_b = M_bb^{-1} (J_b^T f - h_b - M_bj a_j),        a = E x + e_0,
+
+so the decision variables are ``x = [a_j; f̂]`` and the QP has no equality row. The joint
+torques are implied, ``τ = M_j a + h_j - J_j^T f`` (an affine function of x), and computed
+from the solution afterwards::
+
+    min_x   Σ_tasks w_i |J_i a + J̇_i v - a*_i|²  +  w_c |ḣ_G(f) - ḣ_G*|² / m²
+            +  w_f |f̂ - f̂_ff|²  +  w_τ |τ(x) - τ_ff|² / τ_s²  +  ε |a|²
+    s.t.    -τ_max <= M_j a + h_j - J_j^T f <= τ_max                (URDF effort limits)
             2 (q_min - q - v T) / T² <= a_j <= 2 (q_max - q - v T) / T²   (URDF joint ranges)
             d_k·f_p <= μ cos(π/n) n·f_p,  n·f_p >= 0                 (n-facet friction pyramid
                                                                     inscribed in each corner
@@ -21,7 +26,9 @@ Point forces at the corners inside their pyramids keep the CoP inside the sole. 
 with feedback on the measured state (``*`` desired accelerations of PD form
 ``a* = a_ff + K_p e + K_d ė``):
 
-* centroidal momentum ``A_G a + Ȧ_G v = ḣ*``: linear part ``m r̈*`` from the plan's CoM
+* centroidal momentum: with the base rows satisfied, ``A_G a + Ȧ_G v = ḣ_G`` equals the
+  contact wrench about the CoM plus gravity, ``Σ_p [f_p; (p - r) × f_p] + [m g; 0]`` (eq. 4),
+  so the task is written on the forces alone: linear part ``m r̈*`` from the plan's CoM
   (r, ṙ, r̈), angular part ``k̇_G* = k̇_G,plan + K_k (k_G,plan - k_G)``;
 * each stance sole: its spatial acceleration ``= -K_d,c v_sole + K_p,c (anchor ⊖ pose)``
   (the anchor is the pose where it touched down);
@@ -30,11 +37,17 @@ with feedback on the measured state (``*`` desired accelerations of PD form
 * the feed-forward: point forces and joint torques of the motion's dynamics
   (:meth:`~wholebody_cwc.WholeBodyMotion.dynamics`) as regularization targets.
 
-:class:`ControllerQP` builds the problem (a :class:`QPData`), :meth:`ControllerQP.solve` solves it
-with ``proxsuite.proxqp.dense.QP``, warm-started from the previous control step's primal and dual
-solution (the problem's dimensions never change: inactive corners keep their variables, bounded
-to zero). ProxQP 0.8 crashes when the warm-start option is set before the first solve: the first
-solve is cold, then the option is switched on.
+The measured CoM and centroidal momentum come from the joint-space mass matrix: its first six
+rows are the whole robot's composite inertia at the root, ``h_root = M_b v``.
+
+:class:`ControllerQP` builds the problem (a :class:`QPData`, assembled with one stacked
+least-squares matrix, no per-row Python loop) from one Pinocchio pass a step (kinematics with
+the drift ``a = 0``, joint Jacobians, CRBA, non-linear effects), and :meth:`ControllerQP.solve`
+solves it with ``proxsuite.proxqp.dense.QP``, created once and **updated** every step (same
+dimensions and sparsity: inactive corners keep their variables, bounded to zero),
+warm-started from the previous control step's primal and dual solution. ProxQP 0.8 crashes when
+the warm-start option is set before the first solve: the first solve is cold, then the option
+is switched on.
 """
 
 from __future__ import annotations
@@ -46,6 +59,7 @@ import pinocchio as pin
 
 from ..exceptions import SimulationError
 from ..wholebody.foot_schedule import FEET
+from .controller_kernels import GAIN_NAMES, assemble
 
 #: ProxQP's "infinite" bound.
 INFINITY = 1e20
@@ -190,10 +204,6 @@ class ControlOutput:
     iterations: int
 
 
-def _skew(r: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
-
-
 class ControllerQP:
     """The task-space inverse-dynamics controller (module docstring).
 
@@ -204,6 +214,11 @@ class ControllerQP:
         gains: :class:`ControllerGains`.
         effort_limit: Torque limit per joint [N m] (nv - 6,), Pinocchio order (default: the
             URDF's).
+
+    Attributes:
+        com: The measured CoM [m] (3,) of the last :meth:`build`.
+        momentum: The measured centroidal momentum ``[m ṙ; k_G]`` [kg m/s, kg m^2/s] (6,) of
+            the last :meth:`build`.
     """
 
     def __init__(self, humanoid, torso: str, gains: ControllerGains | None = None,
@@ -219,7 +234,8 @@ class ControllerQP:
         self.k = len(self.vertices)
         self.n_forces = 2 * self.k * 3
         self.n = self.nv + self.n_forces
-        self.weight = humanoid.mass * 9.81
+        self.mass = float(humanoid.mass)
+        self.weight = self.mass * 9.81
         self.effort = (np.asarray(self.model.effortLimit[6:], float) if effort_limit is None
                        else np.asarray(effort_limit, float))
         self.sole_ids = [humanoid.frame_id(humanoid.sole_frame(foot)) for foot in FEET]
@@ -229,176 +245,100 @@ class ControllerQP:
         self.n_in = 2 * self.na + 2 * self.k * (self.n_facets + 1)
         self.q_lower = np.asarray(self.model.lowerPositionLimit[7:], float)
         self.q_upper = np.asarray(self.model.upperPositionLimit[7:], float)
+        self.gravity = np.asarray(self.model.gravity.linear, float).copy()
         self._qp = None
         self.solves = 0
         self.cold_restarts = 0
         self.relaxed_limits = 0
         self.last: QPData | None = None
-        # ---- structure that never changes: task rows [momentum 6, feet 12, torso 3, posture]
-        n_rows = 21 + self.na
-        self._task_rows = np.zeros((n_rows, self.nv))
-        self._task_rows[21:, 6:] = np.eye(self.na)
-        self._task_target = np.zeros(n_rows)
-        g = self.gains
-        self._weights = np.sqrt(np.concatenate([
-            np.full(3, g.w_com), np.full(3, g.w_momentum), np.full(12, g.w_contact),
-            np.full(3, g.w_torso), np.full(self.na, g.w_posture)]))
-        self._sqrt_contact, self._sqrt_swing = np.sqrt(g.w_contact), np.sqrt(g.w_swing)
-        self._hessian_constant = np.zeros((self.n, self.n))
-        self._hessian_constant[:self.nv, :self.nv] = g.w_regularization * np.eye(self.nv)
-        self._hessian_constant[self.nv:, self.nv:] = g.w_force * np.eye(self.n_forces)
-        self._torque_weight = np.sqrt(g.w_torque) / g.torque_scale
-        self._torque_rows = np.zeros((self.na, self.n))
-        self._point_jacobians = np.zeros((self.n_forces, self.nv))
-        self._vertex_skews = np.array([_skew(p) for p in self.vertices])
-        self._lower = np.tril_indices(self.nv, -1)
-        self._zero = np.zeros(self.nv)
-        self._error6 = np.zeros(6)
-        self._force_key, self._force_block = None, None
-        self._joint_rows = np.zeros((self.na, self.n))
-        self._joint_rows[:, 6:self.nv] = np.eye(self.na)
+        self.com = np.zeros(3)
+        self.momentum = np.zeros(6)
+        na, nv, n = self.na, self.nv, self.n
+        self._gain_vector = np.array([float(getattr(self.gains, name)) for name in GAIN_NAMES])
+        self._jacobians = np.zeros((15, nv))
+        self._velocities = np.zeros(15)
+        self._drifts = np.zeros(15)
+        self._rotations = np.zeros((3, 3, 3))
+        self._positions = np.zeros((2, 3))
+        self._active = np.zeros(2)
+        self._anchor_positions = np.zeros((2, 3))
+        self._anchor_rotations = np.zeros((2, 3, 3))
+        self._rows = np.zeros((15 + 6 + na, n))
+        self._rhs = np.zeros(len(self._rows))
+        self._hessian = np.zeros((n, n))
+        self._gradient = np.zeros(n)
+        self._equality = np.zeros((6, n))
+        self._equality_rhs = np.zeros(6)
+        self._vectors = np.zeros((2, 6))
+        self._zero = np.zeros(nv)
+        self._normals = np.zeros((2, 3))
+        self._tangents = np.zeros((2, 2, 3))
+        self._mu = np.zeros(2)
+        self._max_normal = np.zeros(2)
+        self._inequality = np.zeros((self.n_in, n))
+        self._inequality[na:2 * na, 6:nv] = np.eye(na)
+        self._lower_bounds = np.empty(self.n_in)
+        self._upper_bounds = np.empty(self.n_in)
+        self._torque_offset = np.zeros(na)
 
     # ------------------------------------------------------------------ the problem
-    def _force_rows(self, contacts: list[FootContact]):
-        """The corners' friction-pyramid and normal-force rows and bounds (cached)."""
-        key = tuple((c.active, c.mu, c.max_normal_force, *np.round(c.normal, 12))
-                    for c in contacts)
-        if key == self._force_key:
-            return self._force_block
-        nv, gains = self.nv, self.gains
-        per_point = self.n_facets + 1
-        rows = np.zeros((2 * self.k * per_point, self.n))
-        lower = np.full(len(rows), -INFINITY)
-        upper = np.zeros(len(rows))
-        angles = 2.0 * np.pi * np.arange(self.n_facets) / self.n_facets
-        inradius = gains.friction_safety * np.cos(np.pi / self.n_facets)
-        row = 0
-        for i, contact in enumerate(contacts):
-            t1, t2 = contact.tangents
-            directions = np.cos(angles)[:, None] * t1 + np.sin(angles)[:, None] * t2
-            facets = directions - inradius * contact.mu * contact.normal
-            for c in range(self.k):
-                column = nv + (i * self.k + c) * 3
-                rows[row:row + self.n_facets, column:column + 3] = facets
-                row += self.n_facets
-                rows[row, column:column + 3] = contact.normal
-                if contact.active:
-                    lower[row] = gains.min_normal_force / self.weight
-                    upper[row] = (INFINITY if contact.max_normal_force >= INFINITY
-                                  else contact.max_normal_force / self.weight)
-                else:
-                    lower[row] = upper[row] = 0.0
-                row += 1
-        self._force_key, self._force_block = key, (rows, lower, upper)
-        return self._force_block
-
     def build(self, q: np.ndarray, v: np.ndarray, ref, contacts: list[FootContact]) -> QPData:
-        """The QP at measured state (q, v), reference sample ``ref``, foot contacts."""
-        gains, model, data, nv, na = self.gains, self.model, self.data, self.nv, self.na
-        pin.computeCentroidalMomentumTimeVariation(model, data, q, v, self._zero)
-        momentum_drift = data.dhg.vector
-        momentum = data.hg.vector
-        centroidal = pin.ccrba(model, data, q, v)
-        mass_matrix = pin.crba(model, data, q)
-        mass_matrix[self._lower] = mass_matrix.T[self._lower]
-        pin.computeJointJacobians(model, data, q)
-        bias = pin.nonLinearEffects(model, data, q, v).copy()  # data.a: the drift (a = 0)
+        """The QP at measured state (q, v), reference sample ``ref``, foot contacts.
+
+        The returned :class:`QPData` holds the controller's buffers: valid until the next call.
+        """
+        model, data = self.model, self.data
+        # ---- one pass of Pinocchio: kinematics with the drift (a = 0), frames, Jacobians
+        pin.forwardKinematics(model, data, q, v, self._zero)
         pin.updateFramePlacements(model, data)
-        com = data.com[0]
-        mass = self.humanoid.mass
+        pin.computeJointJacobians(model, data)
         local = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        jacobian_a = self._task_rows
-        target = self._task_target
-
-        # ---- centroidal momentum (linear from the plan's CoM, angular from its k_G)
-        rdd = (ref.com_acceleration + gains.com_kp * (ref.com - com)
-               + gains.com_kd * (ref.com_velocity - momentum[:3] / mass))
-        kdot = ref.k_g_rate + gains.momentum_kp * (ref.k_g - momentum[3:])
-        jacobian_a[:6] = centroidal / mass
-        target[:3] = rdd - momentum_drift[:3] / mass
-        target[3:6] = (kdot - momentum_drift[3:]) / mass
-
-        # ---- feet
-        point_jacobians = self._point_jacobians
-        for i, (frame, contact) in enumerate(zip(self.sole_ids, contacts, strict=True)):
-            jacobian = pin.getFrameJacobian(model, data, frame, local)
-            drift = pin.getFrameClassicalAcceleration(model, data, frame, local).vector
-            velocity = pin.getFrameVelocity(model, data, frame, local).vector
+        jacobians, velocities, drifts = self._jacobians, self._velocities, self._drifts
+        rotations, positions = self._rotations, self._positions
+        for i, frame in enumerate(self.sole_ids):
+            rows = slice(6 * i, 6 * i + 6)
+            jacobians[rows] = pin.getFrameJacobian(model, data, frame, local)
+            velocities[rows] = pin.getFrameVelocity(model, data, frame, local).vector
+            drifts[rows] = pin.getFrameClassicalAcceleration(model, data, frame, local).vector
             pose = data.oMf[frame]
-            rotation = pose.rotation
-            error = self._error6
-            if contact.active:
-                error[:3] = contact.anchor_position - pose.translation
-                error[3:] = rotation @ pin.log3(rotation.T @ contact.anchor_rotation)
-                desired = gains.contact_kp * error - gains.contact_kd * velocity
-                self._weights[6 + 6 * i:12 + 6 * i] = self._sqrt_contact
-            else:
-                error[:3] = ref.sole_position[i] - pose.translation
-                error[3:] = rotation @ pin.log3(rotation.T @ ref.sole_rotation[i])
-                desired = (ref.sole_acceleration[i] + gains.foot_kp * error
-                           + gains.foot_kd * (ref.sole_velocity[i] - velocity))
-                self._weights[6 + 6 * i:12 + 6 * i] = self._sqrt_swing
-            jacobian_a[6 + 6 * i:12 + 6 * i] = jacobian
-            target[6 + 6 * i:12 + 6 * i] = desired - drift
-            # corner c: J_lin - [R v_c]x J_ang, for all corners at once
-            skews = rotation @ self._vertex_skews @ rotation.T  # (K, 3, 3)
-            block = jacobian[None, :3] - skews @ jacobian[3:]
-            point_jacobians[i * self.k * 3:(i + 1) * self.k * 3] = block.reshape(-1, nv)
-
-        # ---- torso orientation
-        jacobian = pin.getFrameJacobian(model, data, self.torso_id, local)
-        drift = pin.getFrameClassicalAcceleration(model, data, self.torso_id, local).angular
-        rotation = data.oMf[self.torso_id].rotation
-        omega = pin.getFrameVelocity(model, data, self.torso_id, local).angular
-        error = rotation @ pin.log3(rotation.T @ ref.torso_rotation)
-        jacobian_a[18:21] = jacobian[3:]
-        target[18:21] = (ref.torso_acceleration + gains.torso_kp * error
-                         + gains.torso_kd * (ref.torso_velocity - omega) - drift)
-
-        # ---- posture (rows 21:, the identity on the joints)
-        target[21:] = (ref.joint_a + gains.posture_kp * (ref.joint_q - q[7:])
-                       + gains.posture_kd * (ref.joint_v - v[6:]))
-
-        # ---- assemble the cost in x = [a; f̂]
-        w = self._weights
-        weighted = jacobian_a * w[:, None]
-        hessian = self._hessian_constant.copy()
-        gradient = np.zeros(self.n)
-        hessian[:nv, :nv] += weighted.T @ weighted
-        gradient[:nv] = -weighted.T @ (w * target)
-        gradient[nv:] = -gains.w_force * (ref.point_forces.reshape(-1) / self.weight)
-        torque_rows = self._torque_rows
-        torque_rows[:, :nv] = mass_matrix[6:]
-        torque_rows[:, nv:] = -self.weight * point_jacobians[:, 6:].T
-        torque_offset = bias[6:]
-        scale = self._torque_weight
-        weighted_torque = torque_rows * scale
-        hessian += weighted_torque.T @ weighted_torque
-        gradient += weighted_torque.T @ ((torque_offset - ref.tau) * scale)
-
-        # ---- constraints
-        equality = np.empty((6, self.n))
-        equality[:, :nv] = mass_matrix[:6]
-        equality[:, nv:] = -self.weight * point_jacobians[:, :6].T
-        force_rows, force_lower, force_upper = self._force_rows(contacts)
-        inequality = np.empty((self.n_in, self.n))
-        inequality[:na] = torque_rows
-        inequality[na:2 * na] = self._joint_rows
-        inequality[2 * na:] = force_rows
-        lower = np.empty(self.n_in)
-        upper = np.empty(self.n_in)
-        lower[:na] = -self.effort - torque_offset
-        upper[:na] = self.effort - torque_offset
-        # joint ranges: stop within the horizon T, a = 2 (q_limit - q - v T) / T^2
-        horizon = gains.limit_horizon
-        margin = gains.limit_margin
-        drift = q[7:] + v[6:] * horizon
-        lower[na:2 * na] = 2.0 * (self.q_lower + margin - drift) / horizon**2
-        upper[na:2 * na] = 2.0 * (self.q_upper - margin - drift) / horizon**2
-        lower[2 * na:] = force_lower
-        upper[2 * na:] = force_upper
-        self.last = QPData(hessian, gradient, equality, -bias[:6], inequality, lower, upper)
-        self._torque_offset = torque_offset
+            rotations[i] = pose.rotation
+            positions[i] = pose.translation
+        torso = self.torso_id
+        jacobians[12:15] = pin.getFrameJacobian(model, data, torso, local)[3:]
+        velocities[12:15] = pin.getFrameVelocity(model, data, torso, local).angular
+        drifts[12:15] = pin.getFrameClassicalAcceleration(model, data, torso, local).angular
+        rotations[2] = data.oMf[torso].rotation
+        mass_matrix = pin.crba(model, data, q)
+        bias = pin.nonLinearEffects(model, data, q, v)
+        root = data.oMi[1]
+        # ---- the contacts
+        for i, contact in enumerate(contacts):
+            self._active[i] = 1.0 if contact.active else 0.0
+            self._anchor_positions[i] = contact.anchor_position
+            self._anchor_rotations[i] = contact.anchor_rotation
+            self._normals[i] = contact.normal
+            self._tangents[i] = contact.tangents
+            self._mu[i] = contact.mu
+            self._max_normal[i] = contact.max_normal_force
+        inequality, lower, upper = self._inequality, self._lower_bounds, self._upper_bounds
+        # ---- the rest, compiled (controller_kernels.assemble)
+        assemble(
+            self._gain_vector, self.mass, self.weight, self.gravity, jacobians, velocities,
+            drifts, rotations, positions, self._active, self._anchor_positions,
+            self._anchor_rotations, ref.sole_position, ref.sole_rotation, ref.sole_velocity,
+            ref.sole_acceleration, ref.torso_rotation, ref.torso_velocity,
+            ref.torso_acceleration, mass_matrix, bias, root.rotation, root.translation, q[7:], v,
+            ref.joint_q, ref.joint_v, ref.joint_a, ref.com, ref.com_velocity,
+            ref.com_acceleration, ref.k_g, ref.k_g_rate, ref.tau, ref.point_forces.reshape(-1),
+            self.vertices, self.effort, self.q_lower, self.q_upper, self._normals,
+            self._tangents, self._mu, self._max_normal, self._rows, self._rhs, self._hessian,
+            self._gradient, self._equality, self._equality_rhs, inequality, lower, upper,
+            self._vectors)
+        self._torque_offset = bias[6:].copy()
+        self.com = self._vectors[0, :3].copy()
+        self.momentum = self._vectors[1].copy()
+        self.last = QPData(self._hessian, self._gradient, self._equality, self._equality_rhs,
+                           inequality, lower, upper)
         return self.last
 
     # ------------------------------------------------------------------ the solve
@@ -464,13 +404,21 @@ class ControllerQP:
         """Status of the last ProxQP solve."""
         return str(self._qp.results.info.status).split(".")[-1] if self._qp else "none"
 
+    def acceleration(self, x: np.ndarray) -> np.ndarray:
+        """The generalized accelerations ``a`` (nv,) of a solution."""
+        return x[:self.nv].copy()
+
+    def torques(self, x: np.ndarray) -> np.ndarray:
+        """The joint torques ``τ = M_j a + h_j - J_j^T f`` [N m] (nv - 6,) of a solution."""
+        return self.last.C[:self.na] @ x + self._torque_offset
+
     def step(self, q, v, ref, contacts: list[FootContact]) -> ControlOutput:
         """Build and solve the QP; returns the torques, accelerations and forces."""
         problem = self.build(q, v, ref, contacts)
         x = self.solve(problem)
-        tau = self.last.C[:self.na] @ x + self._torque_offset
         return ControlOutput(
-            tau=np.clip(tau, -self.effort, self.effort), acceleration=x[:self.nv],
+            tau=np.clip(self.torques(x), -self.effort, self.effort),
+            acceleration=self.acceleration(x),
             forces=(x[self.nv:] * self.weight).reshape(2, self.k, 3), status=self.status,
             iterations=int(self._qp.results.info.iter),
         )
