@@ -282,16 +282,25 @@ class ControllerQP:
         self._torque_offset = np.zeros(na)
 
     # ------------------------------------------------------------------ the problem
-    def build(self, q: np.ndarray, v: np.ndarray, ref, contacts: list[FootContact]) -> QPData:
+    def kinematics(self, q: np.ndarray, v: np.ndarray) -> None:
+        """One pass of Pinocchio on ``self.data``: kinematics with the drift (a = 0), frames.
+
+        Also the joint Jacobians; the frames' poses ``data.oMf`` are then those of q.
+        """
+        pin.forwardKinematics(self.model, self.data, q, v, self._zero)
+        pin.updateFramePlacements(self.model, self.data)
+        pin.computeJointJacobians(self.model, self.data)
+
+    def build(self, q: np.ndarray, v: np.ndarray, ref, contacts: list[FootContact],
+              update_kinematics: bool = True) -> QPData:
         """The QP at measured state (q, v), reference sample ``ref``, foot contacts.
 
-        The returned :class:`QPData` holds the controller's buffers: valid until the next call.
+        ``update_kinematics=False``: :meth:`kinematics` was called on (q, v) already. The
+        returned :class:`QPData` holds the controller's buffers: valid until the next call.
         """
         model, data = self.model, self.data
-        # ---- one pass of Pinocchio: kinematics with the drift (a = 0), frames, Jacobians
-        pin.forwardKinematics(model, data, q, v, self._zero)
-        pin.updateFramePlacements(model, data)
-        pin.computeJointJacobians(model, data)
+        if update_kinematics:
+            self.kinematics(q, v)
         local = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         jacobians, velocities, drifts = self._jacobians, self._velocities, self._drifts
         rotations, positions = self._rotations, self._positions
@@ -412,9 +421,10 @@ class ControllerQP:
         """The joint torques ``τ = M_j a + h_j - J_j^T f`` [N m] (nv - 6,) of a solution."""
         return self.last.C[:self.na] @ x + self._torque_offset
 
-    def step(self, q, v, ref, contacts: list[FootContact]) -> ControlOutput:
+    def step(self, q, v, ref, contacts: list[FootContact],
+             update_kinematics: bool = True) -> ControlOutput:
         """Build and solve the QP; returns the torques, accelerations and forces."""
-        problem = self.build(q, v, ref, contacts)
+        problem = self.build(q, v, ref, contacts, update_kinematics)
         x = self.solve(problem)
         return ControlOutput(
             tau=np.clip(self.torques(x), -self.effort, self.effort),

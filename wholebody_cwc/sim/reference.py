@@ -19,6 +19,7 @@
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 
 import numpy as np
@@ -186,20 +187,36 @@ class WalkReference:
             self._slices.append((name, slice(start, start + size), shape))
             start += size
         self._packed = np.hstack(columns)
+        self._delta = np.diff(self._packed, axis=0)
+        self._times = [float(x) for x in self.t]
+        self._row = np.empty(start)
+        self._views = [(name, self._row[part].reshape(shape))
+                       for name, part, shape in self._slices]
+        self._sample = ReferenceSample(t=0.0, **dict(self._views))
 
-    def at(self, time: float) -> ReferenceSample:
+    def at(self, time: float, reuse: bool = False) -> ReferenceSample:
         """The reference at ``time`` [s] (clamped to the motion's time range).
 
         Linear interpolation between the two neighbouring samples (rotation matrices too:
         over one 10 ms sample they turn by well under a degree, the interpolated matrix is
-        orthonormal to ~1e-5).
+        orthonormal to ~1e-5). ``reuse=True`` (the simulation loop) fills and returns one
+        sample owned by this reference, overwritten by the next such call.
         """
         if getattr(self, "_packed", None) is None:
             self._pack()
-        t = self.t
-        time = float(min(max(time, t[0]), t[-1]))
-        j = int(np.clip(np.searchsorted(t, time, side="right") - 1, 0, len(t) - 2))
-        s = (time - t[j]) / (t[j + 1] - t[j])
-        row = self._packed[j] + s * (self._packed[j + 1] - self._packed[j])
+        times = self._times
+        time = float(min(max(time, times[0]), times[-1]))
+        j = min(max(bisect.bisect_right(times, time) - 1, 0), len(times) - 2)
+        s = (time - times[j]) / (times[j + 1] - times[j])
+        if reuse:
+            row = self._row
+            np.multiply(self._delta[j], s, out=row)
+            row += self._packed[j]
+            sample = self._sample
+            sample.t = time
+            for name, view in self._views:
+                setattr(sample, name, view)
+            return sample
+        row = self._packed[j] + s * self._delta[j]
         values = {name: row[part].reshape(shape) for name, part, shape in self._slices}
         return ReferenceSample(t=time, **values)

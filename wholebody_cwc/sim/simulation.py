@@ -328,10 +328,6 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
         state = _FootState(foot, reference.schedule, pdata.oMf[controller.sole_ids[i]],
                            settings.contact_threshold * controller.weight)
         feet.append(state)
-    geom_foot = {}
-    for i, foot in enumerate(FEET):
-        for g in model_sim.foot_geoms[foot]:
-            geom_foot[g] = i
     actuator_index = model_sim.actuator_joints - 6
     effort = model_sim.effort_limit
     duration = reference.duration if settings.duration is None else float(settings.duration)
@@ -350,7 +346,6 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
     fell, fall_time = False, None
     statuses: dict[str, int] = {}
     iterations = 0
-    force6 = np.zeros(6)
     tau = np.zeros(humanoid.nv - 6)
     push_body = model_sim.root_body
 
@@ -360,89 +355,107 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
 
         bar = tqdm(total=n_steps, desc=f"simulation ({humanoid.name})", unit="ms",
                    leave=False, mininterval=0.5)
+    # load the controller's compiled kernel (numba's disk cache) before the clock starts
+    q, v = smap.to_pinocchio(data.qpos, data.qvel)
+    controller.build(q, v, reference.at(t0), [
+        state.contact(t0, settings.unload_time, unload_force) for state in feet])
     wall = _time.perf_counter()
+    # the ground's force on a foot: the external force on its body (only the soles touch the
+    # ground, and pushes act on the root), world axes
+    foot_bodies = []
+    for foot in FEET:
+        bodies = {int(mj.geom_bodyid[g]) for g in model_sim.foot_geoms[foot]}
+        if len(bodies) != 1:
+            raise InvalidInputError(
+                f"the {foot} foot's contact geoms lie on {len(bodies)} bodies; expected one "
+                "(build the model with build_sim_model).")
+        foot_bodies.append(bodies.pop())
+    sole_ids = controller.sole_ids
+    pushes = [(push.time, push.time + push.duration,
+               np.asarray(push.impulse, float) / push.duration) for push in settings.pushes]
+    pushed = False
+    dt = settings.dt
+    foot_force = np.zeros((2, 3))
+    touching = [False, False]
     for step in range(-n_settle, n_steps + 1):
-        t = t0 + max(step, 0) * settings.dt
-        # ---- ground forces on the feet
-        foot_force = np.zeros((2, 3))
-        touching = [False, False]
-        for c in range(data.ncon):
-            contact = data.contact[c]
-            g1, g2 = int(contact.geom[0]), int(contact.geom[1])
-            if g1 in geom_foot:
-                foot, sign = geom_foot[g1], -1.0
-            elif g2 in geom_foot:
-                foot, sign = geom_foot[g2], 1.0
-            else:
-                continue
-            mujoco.mj_contactForce(mj, data, c, force6)
-            frame = contact.frame.reshape(3, 3)
-            foot_force[foot] += sign * (frame.T @ force6[:3])
-        q, v = smap.to_pinocchio(data.qpos, data.qvel)
-        ref = reference.at(t)
-        if step % control_every == 0:
-            pin.framesForwardKinematics(pmodel, pdata, q)
+        t = t0 + max(step, 0) * dt
+        control = step % control_every == 0
+        record = step >= 0 and step % record_every == 0
+        if control or record:
+            mujoco.mj_rnePostConstraint(mj, data)  # cfrc_ext: the contact forces on the bodies
+            foot_force = data.cfrc_ext[foot_bodies, 3:]
+            q, v = smap.to_pinocchio(data.qpos, data.qvel)
+        if control:
+            controller.kinematics(q, v)
             for i, state in enumerate(feet):
-                pose = pdata.oMf[controller.sole_ids[i]]
+                pose = pdata.oMf[sole_ids[i]]
                 normal_force = float(foot_force[i] @ state.hold.rotation[:, 2])
                 touching[i] = normal_force > state.threshold
                 state.update(t, pose, normal_force, settings.early_contact_fraction)
                 state._mu_value = mus.get(state.hold.name, 1.0)
                 state.track_slip(pose)
-            ref = _swing_reference(ref, feet, t, settings.swing_clearance,
+            ref = _swing_reference(reference.at(t, reuse=True), feet, t, settings.swing_clearance,
                                    settings.late_descent_speed)
             out = controller.step(q, v, ref, [
-                state.contact(t, settings.unload_time, unload_force) for state in feet])
+                state.contact(t, settings.unload_time, unload_force) for state in feet],
+                update_kinematics=False)
             tau = out.tau
             statuses[out.status] = statuses.get(out.status, 0) + 1
             iterations += out.iterations
             data.ctrl[:] = tau[actuator_index]
-            com = pdata.com[0].copy()
-            deviation = float(np.linalg.norm(com - ref.com))
+            com = controller.com
+            offset = com - ref.com
+            deviation = float(np.sqrt(offset @ offset))
             if deviation > com_dev:
                 com_dev, com_dev_time = deviation, t
-            base_dev = max(base_dev, float(np.linalg.norm(q[:3] - ref.base_position)))
+            offset = q[:3] - ref.base_position
+            base_dev = max(base_dev, float(np.sqrt(offset @ offset)))
             for i, state in enumerate(feet):
                 if not state.active or t - state.touchdown_time < settings.impact_time:
                     continue
                 normal = state.hold.rotation[:, 2]
                 fn = float(foot_force[i] @ normal)
                 if fn > 0.05 * weight:
-                    ft = float(np.linalg.norm(foot_force[i] - fn * normal))
+                    tangential = foot_force[i] - fn * normal
+                    ft = float(np.sqrt(tangential @ tangential))
                     ratio = ft / fn / (state._mu_value * settings.friction_scale)
                     if ratio > friction_ratio:
                         friction_ratio, friction_time = ratio, t
             if com[2] < ref.com[2] - settings.fall_drop or deviation > settings.fall_distance:
                 fell, fall_time = True, t
-        if step >= 0 and (step % record_every == 0 or fell):
+        if record or (fell and step >= 0):
             records["t"].append(t)
             records["q"].append(q)
             records["v"].append(v)
             records["tau"].append(tau.copy())
             records["foot_force"].append(foot_force)
             records["foot_active"].append([s.active for s in feet])
-            records["foot_touching"].append(touching)
-            records["com"].append(pdata.com[0].copy())
+            records["foot_touching"].append(list(touching))
+            records["com"].append(controller.com.copy())
         if fell or step == n_steps:
             break
         if step < 0:
             com_dev = base_dev = friction_ratio = 0.0
-            for state in feet:
+            for i, state in enumerate(feet):
                 state.slip = 0.0
-                state.anchor_position = pdata.oMf[controller.sole_ids[FEET.index(state.foot)]
-                                                  ].translation.copy()
+                state.anchor_position = pdata.oMf[sole_ids[i]].translation.copy()
         # ---- pushes
-        data.xfrc_applied[push_body, :3] = 0.0
-        for push in settings.pushes:
-            if push.time <= t < push.time + push.duration:
-                data.xfrc_applied[push_body, :3] += np.asarray(push.impulse) / push.duration
+        if pushes:
+            force = np.zeros(3)
+            for start, end, value in pushes:
+                if start <= t < end:
+                    force += value
+            if pushed or force.any():
+                data.xfrc_applied[push_body, :3] = force
+                pushed = bool(force.any())
         mujoco.mj_step(mj, data)
-        ratios = np.abs(data.actuator_force) / effort
-        worst = int(np.argmax(ratios))
-        if ratios[worst] > torque_ratio:
-            torque_ratio, torque_time, torque_joint = float(ratios[worst]), t, worst
-        if bar is not None:
-            bar.update(1)
+        if control:
+            ratios = np.abs(data.actuator_force) / effort
+            worst = int(np.argmax(ratios))
+            if ratios[worst] > torque_ratio:
+                torque_ratio, torque_time, torque_joint = float(ratios[worst]), t, worst
+        if bar is not None and step % 100 == 0:
+            bar.update(100)
     elapsed = _time.perf_counter() - wall
     if bar is not None:
         bar.close()
