@@ -57,7 +57,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import SimulationError
+from ..exceptions import InvalidInputError, SimulationError
 from ..wholebody.foot_schedule import FEET
 from .controller_kernels import GAIN_NAMES, assemble
 
@@ -65,6 +65,42 @@ from .controller_kernels import GAIN_NAMES, assemble
 INFINITY = 1e20
 #: ProxQP's primal and dual infeasibility tolerances.
 INFEASIBILITY_TOLERANCE = 1e-12
+
+
+def check_number(owner: str, name: str, value, unit: str = "", minimum: float = 0.0,
+                 strict: bool = False, maximum: float | None = None, fix: str = "") -> float:
+    """``value`` as a float, or an :class:`InvalidInputError` naming it.
+
+    Args:
+        owner: The class whose field it is (for the message).
+        name: The field.
+        value: The value given.
+        unit: Its unit (for the message), e.g. ``"[s]"``.
+        minimum: Its smallest allowed value (``strict``: excluded).
+        strict: Whether ``minimum`` itself is refused.
+        maximum: Its largest allowed value (None: no bound).
+        fix: How to fix it (default: "pass a finite number in that range").
+
+    Raises:
+        InvalidInputError: not a real number, NaN, infinite, or out of range.
+    """
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = float("nan")
+    if isinstance(value, bool):
+        number = float("nan")
+    low_ok = number > minimum if strict else number >= minimum
+    high_ok = maximum is None or number <= maximum
+    if not (np.isfinite(number) and low_ok and high_ok):
+        expected = f"{'>' if strict else '>='} {minimum:g}"
+        if maximum is not None:
+            expected += f" and <= {maximum:g}"
+        raise InvalidInputError(
+            f"{owner}.{name} = {value!r}; expected a finite number {expected}"
+            f"{' ' + unit if unit else ''}. {fix or 'Pass a finite number in that range.'}"
+        )
+    return number
 
 
 @dataclass(frozen=True)
@@ -130,6 +166,37 @@ class ControllerGains:
     limit_margin: float = 0.005
     min_normal_force: float = 0.0
     eps_abs: float = 1e-6
+
+    #: Fields that must be > 0 (the others must be >= 0): the Hessian's regularization, the
+    #: torque scale, the joint-range horizon and the solver tolerance.
+    POSITIVE = ("w_force", "w_regularization", "torque_scale", "limit_horizon", "eps_abs",
+                "friction_safety")
+
+    def __post_init__(self) -> None:
+        """Validate: every gain and weight finite and >= 0 (some > 0), the pyramid sane.
+
+        Raises:
+            InvalidInputError: the message names the field, its value and the fix.
+        """
+        from dataclasses import fields
+
+        for item in fields(self):
+            if item.name == "friction_facets":
+                continue
+            value = check_number(
+                "ControllerGains", item.name, getattr(self, item.name),
+                minimum=0.0, strict=item.name in self.POSITIVE,
+                maximum=1.0 if item.name == "friction_safety" else None,
+                fix=("it keeps the QP's Hessian positive definite / the problem scaled; use "
+                     "the default" if item.name in self.POSITIVE else
+                     "gains and weights cannot be negative; use 0 to switch a term off"))
+            object.__setattr__(self, item.name, value)
+        facets = self.friction_facets
+        if isinstance(facets, bool) or not isinstance(facets, (int, np.integer)) or facets < 3:
+            raise InvalidInputError(
+                f"ControllerGains.friction_facets = {facets!r}; expected a whole number >= 3 "
+                "(facets of each corner's friction pyramid; 8 inscribes 0.92 of the cone)."
+            )
 
 
 @dataclass

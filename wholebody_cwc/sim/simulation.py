@@ -32,7 +32,7 @@ import numpy as np
 
 from ..exceptions import InvalidInputError
 from ..wholebody.foot_schedule import FEET
-from .controller import INFINITY, ControllerGains, ControllerQP, FootContact
+from .controller import INFINITY, ControllerGains, ControllerQP, FootContact, check_number
 from .engine import load_mujoco
 from .model import DEFAULT_DT, ContactOptions, SimModel, build_sim_model
 from .reference import WalkReference
@@ -60,15 +60,26 @@ class Push:
     duration: float = 0.1
 
     def __post_init__(self) -> None:
-        """Validate."""
-        impulse = np.asarray(self.impulse, float)
+        """Validate: a finite time, a finite 3-D impulse, a duration > 0.
+
+        Raises:
+            InvalidInputError: the message names the field, its value and the fix.
+        """
+        try:
+            impulse = np.asarray(self.impulse, float)
+        except (TypeError, ValueError):
+            impulse = np.full(1, np.nan)
         if impulse.shape != (3,) or not np.all(np.isfinite(impulse)):
-            raise InvalidInputError(f"Push.impulse = {self.impulse!r}; expected 3 numbers [N s].")
-        if not (np.isfinite(self.duration) and self.duration > 0 and np.isfinite(self.time)):
             raise InvalidInputError(
-                f"Push time {self.time!r} s, duration {self.duration!r} s; expected finite "
-                "values and a duration > 0."
+                f"Push.impulse = {self.impulse!r}; expected 3 finite numbers [N s] (world x, y, "
+                "z), e.g. (0, 20, 0) for 20 N s to the left."
             )
+        object.__setattr__(self, "time", check_number(
+            "Push", "time", self.time, "[s]", minimum=-np.inf,
+            fix="Give the push's start on the motion's clock."))
+        object.__setattr__(self, "duration", check_number(
+            "Push", "duration", self.duration, "[s]", strict=True,
+            fix="A push lasts some time: the force is impulse / duration (default 0.1 s)."))
         object.__setattr__(self, "impulse", tuple(float(x) for x in impulse))
 
 
@@ -119,12 +130,57 @@ class SimulationSettings:
     impact_time: float = 0.02
     swing_clearance: float = 0.02
 
+    def __post_init__(self) -> None:
+        """Validate every field (units in the class docstring).
+
+        Raises:
+            InvalidInputError: the message names the field, its value and the fix.
+        """
+        owner = "SimulationSettings"
+        positive = {"dt": "[s] (MuJoCo's step; 1 ms is the tested value)",
+                    "control_period": "[s] (a multiple of dt)",
+                    "record_period": "[s] (a multiple of dt)",
+                    "friction_scale": "(a factor on the ground's mu)",
+                    "fall_drop": "[m]", "fall_distance": "[m]", "unload_time": "[s]"}
+        for name, unit in positive.items():
+            object.__setattr__(self, name, check_number(owner, name, getattr(self, name),
+                                                        unit, strict=True))
+        for name, unit in {"late_descent_speed": "[m/s]", "settle_time": "[s]",
+                           "impact_time": "[s]", "swing_clearance": "[m]"}.items():
+            object.__setattr__(self, name, check_number(
+                owner, name, getattr(self, name), unit,
+                fix="It cannot be negative; use 0 to switch it off."))
+        for name in ("early_contact_fraction", "contact_threshold"):
+            object.__setattr__(self, name, check_number(
+                owner, name, getattr(self, name), "(a fraction)", maximum=1.0))
+        if self.duration is not None:
+            object.__setattr__(self, "duration", check_number(
+                owner, "duration", self.duration, "[s]", strict=True,
+                fix="Pass None to simulate the whole motion."))
+        if not isinstance(self.gains, ControllerGains):
+            raise InvalidInputError(
+                f"{owner}.gains = {self.gains!r}; expected a ControllerGains "
+                "(wholebody_cwc.sim.ControllerGains(...)).")
+        if not isinstance(self.contact, ContactOptions):
+            raise InvalidInputError(
+                f"{owner}.contact = {self.contact!r}; expected a ContactOptions "
+                "(wholebody_cwc.sim.model.ContactOptions(...)).")
+        pushes = tuple(self.pushes) if isinstance(self.pushes, (list, tuple)) else None
+        if pushes is None or not all(isinstance(p, Push) for p in pushes):
+            raise InvalidInputError(
+                f"{owner}.pushes = {self.pushes!r}; expected a tuple of Push "
+                "(wholebody_cwc.sim.Push(time, impulse)).")
+        object.__setattr__(self, "pushes", pushes)
+        self.steps(self.control_period, "control_period")
+        self.steps(self.record_period, "record_period")
+
     def steps(self, period: float, name: str) -> int:
         """``period / dt`` as a whole number of steps (>= 1)."""
         n = int(round(period / self.dt))
         if n < 1 or abs(n * self.dt - period) > 1e-9:
             raise InvalidInputError(
-                f"{name} = {period!r} s is not a whole multiple of dt = {self.dt} s."
+                f"SimulationSettings.{name} = {period!r} s is not a whole multiple of dt = "
+                f"{self.dt} s; pick a period n * dt (e.g. {max(n, 1) * self.dt:g} s)."
             )
         return n
 
@@ -312,8 +368,6 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
     settings = settings or SimulationSettings()
     control_every = settings.steps(settings.control_period, "control_period")
     record_every = settings.steps(settings.record_period, "record_period")
-    if not 0 < settings.friction_scale:
-        raise InvalidInputError(f"friction_scale = {settings.friction_scale}; expected > 0.")
     reference = WalkReference(humanoid, plan, motion, dynamics)
     model_sim = sim_model or build_sim_model(humanoid, boxes, settings.dt,
                                              settings.friction_scale, settings.contact)
