@@ -45,9 +45,23 @@ def log3(R):
 
 
 @nb.njit(**_JIT)
+def _matvec3(R, x):
+    """``R x`` for a 3x3 R (plain loops: no BLAS call for 9 products)."""
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = R[i, 0] * x[0] + R[i, 1] * x[1] + R[i, 2] * x[2]
+    return out
+
+
+@nb.njit(**_JIT)
 def _rotation_error(R, target):
     """``R log3(Rᵀ target)``: the world-axes rotation from R to target (3,) [rad]."""
-    return R @ log3(R.T @ target)
+    relative = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            relative[i, j] = (R[0, i] * target[0, j] + R[1, i] * target[1, j]
+                              + R[2, i] * target[2, j])
+    return _matvec3(R, log3(relative))
 
 
 @nb.njit(**_JIT)
@@ -133,17 +147,24 @@ def assemble(gains, mass, weight, gravity, jacobians, velocities, drifts, rotati
     M = mass_matrix
     # ---- the CoM and centroidal momentum from the base rows (composite inertia at the root)
     local_com = np.array([M[5, 1], M[3, 2], M[4, 0]]) / mass
-    com = root_position + root_rotation @ local_com
-    spatial = M[:6] @ v
-    linear = root_rotation @ spatial[:3]
-    angular = root_rotation @ spatial[3:] + np.cross(root_position - com, linear)
+    com = root_position + _matvec3(root_rotation, local_com)
+    spatial = np.zeros(6)
+    for r in range(6):
+        for c in range(nv):
+            spatial[r] += M[r, c] * v[c]
+    linear = _matvec3(root_rotation, spatial[:3])
+    lever = root_position - com
+    angular = _matvec3(root_rotation, spatial[3:])
+    angular[0] += lever[1] * linear[2] - lever[2] * linear[1]
+    angular[1] += lever[2] * linear[0] - lever[0] * linear[2]
+    angular[2] += lever[0] * linear[1] - lever[1] * linear[0]
     # ---- corners, the generalized force of the corner forces J_f (nv, nf), centroidal wrench
     force_map = np.empty((nv, nf))
     wrench = np.zeros((6, nf))
     for i in range(2):
         J = jacobians[6 * i:6 * i + 6]
         for c in range(k):
-            lever = rotations[i] @ vertices[c]
+            lever = _matvec3(rotations[i], vertices[c])
             corner = positions[i] + lever - com
             column = 3 * (k * i + c)
             for a in range(nv):
