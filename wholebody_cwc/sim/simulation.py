@@ -25,6 +25,7 @@ factor (simulated time / wall time, controller included).
 
 from __future__ import annotations
 
+import math
 import time as _time
 from dataclasses import asdict, dataclass, field
 
@@ -332,7 +333,8 @@ class _FootState:
         if self.active:
             normal = self.hold.rotation[:, 2]
             d = pose.translation - self.anchor_position
-            self.slip = max(self.slip, float(np.linalg.norm(d - (d @ normal) * normal)))
+            d -= (d @ normal) * normal
+            self.slip = max(self.slip, math.sqrt(float(d @ d)))
 
 
 def _foot_mu(plan) -> dict:

@@ -17,6 +17,7 @@ differ. Units: [m], [rad], [m/s], [rad/s].
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -101,14 +102,25 @@ class StateMap:
         return qpos, qvel
 
     def to_pinocchio(self, qpos, qvel) -> tuple[np.ndarray, np.ndarray]:
-        """``(q, v)`` of the MuJoCo state (qpos, qvel); the quaternion is normalized."""
+        """``(q, v)`` of the MuJoCo state (qpos, qvel); the quaternion is normalized.
+
+        (Scalar arithmetic on the root's 7 + 6 numbers: called at every control step.)
+        """
         qpos, qvel = np.asarray(qpos, float), np.asarray(qvel, float)
         q, v = np.empty(self.nq), np.empty(self.nv)
         q[:3] = qpos[:3]
-        quaternion = np.array([qpos[4], qpos[5], qpos[6], qpos[3]])
-        q[3:7] = quaternion / np.linalg.norm(quaternion)
+        w, x, y, z = qpos[3:7].tolist()
+        scale = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
+        w, x, y, z = w * scale, x * scale, y * scale, z * scale
+        q[3:7] = (x, y, z, w)
         q[7:] = qpos[self.qpos_index]
-        v[:3] = _rotation_xyzw(q[3:7]).T @ qvel[:3]
+        # v_lin = Rᵀ qvel_lin, R the rotation of (x, y, z, w) (_rotation_xyzw)
+        a, b, c = qvel[:3].tolist()
+        v[:3] = (
+            (1 - 2 * (y * y + z * z)) * a + 2 * (x * y + z * w) * b + 2 * (x * z - y * w) * c,
+            2 * (x * y - z * w) * a + (1 - 2 * (x * x + z * z)) * b + 2 * (y * z + x * w) * c,
+            2 * (x * z + y * w) * a + 2 * (y * z - x * w) * b + (1 - 2 * (x * x + y * y)) * c,
+        )
         v[3:6] = qvel[3:6]
         v[6:] = qvel[self.qvel_index]
         return q, v
