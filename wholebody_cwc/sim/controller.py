@@ -137,6 +137,8 @@ class ControllerGains:
         limit_margin: Margin kept from the URDF joint ranges [rad].
         min_normal_force: Lower bound on a contact corner's normal force [N].
         eps_abs: ProxQP absolute tolerance.
+        max_iterations: ProxQP's iteration cap per solve (its default, 10 000, let a
+            struggling controller spend seconds a step: a warm start takes ~2, a cold one ~300).
     """
 
     com_kp: float = 40.0
@@ -166,6 +168,7 @@ class ControllerGains:
     limit_margin: float = 0.005
     min_normal_force: float = 0.0
     eps_abs: float = 1e-6
+    max_iterations: int = 1000
 
     #: Fields that must be > 0 (the others must be >= 0): the Hessian's regularization, the
     #: torque scale, the joint-range horizon and the solver tolerance.
@@ -181,7 +184,7 @@ class ControllerGains:
         from dataclasses import fields
 
         for item in fields(self):
-            if item.name == "friction_facets":
+            if item.name in ("friction_facets", "max_iterations"):
                 continue
             value = check_number(
                 "ControllerGains", item.name, getattr(self, item.name),
@@ -191,6 +194,12 @@ class ControllerGains:
                      "the default" if item.name in self.POSITIVE else
                      "gains and weights cannot be negative; use 0 to switch a term off"))
             object.__setattr__(self, item.name, value)
+        cap = self.max_iterations
+        if isinstance(cap, bool) or not isinstance(cap, (int, np.integer)) or cap < 1:
+            raise InvalidInputError(
+                f"ControllerGains.max_iterations = {cap!r}; expected a whole number >= 1 "
+                "(ProxQP's iterations per solve; default 1000)."
+            )
         facets = self.friction_facets
         if isinstance(facets, bool) or not isinstance(facets, (int, np.integer)) or facets < 3:
             raise InvalidInputError(
@@ -462,6 +471,7 @@ class ControllerQP:
 
         qp = proxsuite.proxqp.dense.QP(self.n, self.n_eq, self.n_in)
         qp.settings.eps_abs = self.gains.eps_abs
+        qp.settings.max_iter = int(self.gains.max_iterations)
         qp.settings.eps_rel = 0.0
         qp.settings.verbose = False
         # ProxQP 0.8's infeasibility test (default 1e-4) fires on these feasible problems
