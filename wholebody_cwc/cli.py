@@ -399,8 +399,9 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("dir", type=_path, metavar="DIR",
                           help="output folder of `wholebody-cwc walk` (plan.json, motion.npz)")
     simulate.add_argument(
-        "--control-rate", type=_control_rate, default=1000.0, metavar="HZ",
-        help="controller rate: 1000 or 500 Hz (default 1000; MuJoCo steps at 1 kHz)",
+        "--control-rate", type=_control_rate, default=500.0, metavar="HZ",
+        help="controller rate: 1000 or 500 Hz (default 500, measured equivalent to 1000 at half "
+        "the cost; MuJoCo steps at 1 kHz)",
     )
     simulate.add_argument(
         "--friction-scale", type=_positive_float, default=1.0, metavar="X",

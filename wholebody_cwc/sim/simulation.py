@@ -1,9 +1,10 @@
 """Execute a tracked walk in MuJoCo with the inverse-dynamics controller, and judge it.
 
 :func:`simulate` steps MuJoCo at ``dt`` (1 ms) and runs :class:`~.controller.ControllerQP` every
-``control_period`` (1 ms) on the measured state (MuJoCo → Pinocchio through the
-:class:`~.state_map.StateMap`). The contact switches follow the plan's schedule
-(:func:`~wholebody_cwc.wholebody.foot_schedule.foot_schedule`), with touchdown handled:
+``control_period`` (2 ms: 500 Hz; the torques are held in between) on the measured state
+(MuJoCo → Pinocchio through the :class:`~.state_map.StateMap`). The contact switches follow
+the plan's schedule (:func:`~wholebody_cwc.wholebody.foot_schedule.foot_schedule`), with
+touchdown handled:
 
 * lift-off at the planned time (the feed-forward forces are already ~0 there);
 * **early contact**: a swing foot that touches the ground (normal force above
@@ -90,7 +91,9 @@ class SimulationSettings:
 
     Attributes:
         dt: MuJoCo time step.
-        control_period: Controller period (a multiple of ``dt``; 1 ms: 1 kHz).
+        control_period: Controller period (a multiple of ``dt``; default 2 ms: 500 Hz, measured
+            equivalent to 1 kHz on the flat walks and pushes of docs/physics.md at half the
+            controller's cost).
         record_period: Sampling of ``sim.npz`` (a multiple of ``dt``).
         friction_scale: Factor on the ground's μ (the controller keeps the plan's μ).
         gains: The controller's :class:`~.controller.ControllerGains`.
@@ -114,7 +117,7 @@ class SimulationSettings:
     """
 
     dt: float = DEFAULT_DT
-    control_period: float = DEFAULT_DT
+    control_period: float = 2 * DEFAULT_DT
     record_period: float = 0.01
     friction_scale: float = 1.0
     gains: ControllerGains = field(default_factory=ControllerGains)
