@@ -109,6 +109,11 @@ class SimulationSettings:
             only) [m].
         impact_time: The friction ratio is not measured over this time after a touchdown
             (the impact's sliding) [s].
+        step_clearance: On a swing between footholds of different heights (|Δz| > 1 cm), the
+            bump grows by this fraction of |Δz| [-] ...
+        step_swing_peak: ... and peaks at this fraction of the swing [-] (0.5: in the middle;
+            the tracked motions lower the foot while its heel is still over the block it
+            leaves: G1 tilted, 24 mm inside its edge at 77 % of the swing).
         contact: MuJoCo's contact model (:class:`~.model.ContactOptions`).
         unload_time: A foot's normal force is ramped down to zero over this time before its
             planned lift-off [s].
@@ -133,6 +138,8 @@ class SimulationSettings:
     contact: ContactOptions = field(default_factory=ContactOptions)
     impact_time: float = 0.02
     swing_clearance: float = 0.02
+    step_clearance: float = 0.4
+    step_swing_peak: float = 0.65
 
     def __post_init__(self) -> None:
         """Validate every field (units in the class docstring).
@@ -154,6 +161,12 @@ class SimulationSettings:
             object.__setattr__(self, name, check_number(
                 owner, name, getattr(self, name), unit,
                 fix="It cannot be negative; use 0 to switch it off."))
+        object.__setattr__(self, "step_clearance", check_number(
+            owner, "step_clearance", self.step_clearance, "(a fraction of the step height)",
+            fix="It cannot be negative; use 0 for the plain bump."))
+        object.__setattr__(self, "step_swing_peak", check_number(
+            owner, "step_swing_peak", self.step_swing_peak, "(a fraction of the swing)",
+            minimum=0.5, maximum=0.9, fix="0.5 is the symmetric bump."))
         for name in ("early_contact_fraction", "contact_threshold"):
             object.__setattr__(self, name, check_number(
                 owner, name, getattr(self, name), "(a fraction)", maximum=1.0))
@@ -453,8 +466,7 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
                 state.update(t, pose, normal_force, settings.early_contact_fraction)
                 state._mu_value = mus.get(state.hold.name, 1.0)
                 state.track_slip(pose)
-            ref = _swing_reference(reference.at(t, reuse=True), feet, t, settings.swing_clearance,
-                                   settings.late_descent_speed)
+            ref = _swing_reference(reference.at(t, reuse=True), feet, t, settings)
             out = controller.step(q, v, ref, [
                 state.contact(t, settings.unload_time, unload_force) for state in feet],
                 update_kinematics=False)
@@ -567,29 +579,61 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
     )
 
 
-def _swing_reference(ref, feet, time: float, clearance: float, speed: float):
+#: A swing between footholds whose heights differ by more than this is a step [m].
+STEP_HEIGHT = 0.01
+
+
+def _swing_bump(swing, time: float, settings) -> tuple[float, float, float]:
+    """Height [m], rate [m/s] and acceleration [m/s^2] of the swing sole's extra clearance.
+
+    ``h sin²(π s^k)``, ``s = (t - t_0) / T``: zero height and rate at lift-off and touchdown,
+    the peak at ``s = 0.5^(1/k)``. On level ground ``h`` = ``swing_clearance``, ``k = 1``; on a
+    step of height Δz, ``h`` grows by ``step_clearance |Δz|`` and ``k`` puts the peak at
+    ``step_swing_peak`` (late: the foot is still high when its heel leaves the block's edge).
+    """
+    height = settings.swing_clearance
+    exponent = 1.0
+    step = abs(float(swing.touch_down.position[2] - swing.lift_off.position[2]))
+    if step > STEP_HEIGHT:
+        height += settings.step_clearance * step
+        exponent = math.log(0.5) / math.log(settings.step_swing_peak)
+    if height <= 0:
+        return 0.0, 0.0, 0.0
+    duration = swing.duration
+    phase = min(max((time - swing.start) / duration, 0.0), 1.0)
+    if phase <= 0.0 or phase >= 1.0:
+        return 0.0, 0.0, 0.0
+    k = exponent
+    u = phase**k
+    angle = 2.0 * math.pi * u
+    value = 0.5 * (1.0 - math.cos(angle))  # sin²(π u)
+    du = k * phase ** (k - 1.0)
+    ddu = k * (k - 1.0) * phase ** (k - 2.0) if k != 1.0 else 0.0
+    first = math.pi * math.sin(angle) * du  # d/ds
+    second = math.pi * math.sin(angle) * ddu + 2.0 * math.pi**2 * math.cos(angle) * du * du
+    return height * value, height * first / duration, height * second / duration**2
+
+
+def _swing_reference(ref, feet, time: float, settings):
     """The swing soles' references, adjusted (in place).
 
-    * during a planned swing of duration T, from lift-off time t_0: the motion's sole raised
-      by ``h sin²(π s)``, ``s = (t - t_0) / T`` along world z (``h`` = ``clearance``; zero
-      height, velocity and acceleration at both ends);
+    * during a planned swing: the motion's sole raised along world z by :func:`_swing_bump`;
     * a late foot (not on the ground at its planned touchdown): its reference moves on along the
-      surface normal into the ground at ``speed`` [m/s].
+      surface normal into the ground at ``late_descent_speed`` [m/s].
     """
+    speed = settings.late_descent_speed
     for i, state in enumerate(feet):
         if state.active:
             continue
         hold = state.schedule.foothold_at(state.foot, time)
         if hold is None:
             swing = state._swing_at(time)
-            if swing is None or clearance <= 0:
+            if swing is None:
                 continue
-            w = np.pi / swing.duration
-            phase = w * (time - swing.start)
-            # h sin²(φ) = h (1 - cos 2φ) / 2
-            ref.sole_position[i, 2] += 0.5 * clearance * (1.0 - np.cos(2 * phase))
-            ref.sole_velocity[i, 2] += clearance * w * np.sin(2 * phase)
-            ref.sole_acceleration[i, 2] += 2.0 * clearance * w * w * np.cos(2 * phase)
+            height, rate, acceleration = _swing_bump(swing, time, settings)
+            ref.sole_position[i, 2] += height
+            ref.sole_velocity[i, 2] += rate
+            ref.sole_acceleration[i, 2] += acceleration
             continue
         normal = hold.rotation[:, 2]
         late = time - hold.start
