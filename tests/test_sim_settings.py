@@ -78,3 +78,33 @@ def test_push_rejects_bad_input(kwargs, match):
     with pytest.raises(InvalidInputError, match=match) as error:
         Push(**kwargs)
     assert isinstance(error.value, WholeBodyCwcError) and isinstance(error.value, ValueError)
+
+
+def test_the_swing_bump_rises_late_on_a_step_and_stays_symmetric_on_level_ground():
+    import numpy as np
+
+    from wholebody_cwc.sim.simulation import _swing_bump
+
+    class Hold:
+        def __init__(self, z):
+            self.position = np.array([0.0, 0.0, z])
+
+    class Swing:
+        start, duration = 1.0, 0.9
+
+        def __init__(self, z0, z1):
+            self.lift_off, self.touch_down = Hold(z0), Hold(z1)
+
+    settings = SimulationSettings()
+    times = np.linspace(1.0, 1.9, 1801)
+    for swing, height, peak in ((Swing(0.0, 0.0), 0.02, 0.5),
+                                (Swing(0.15, 0.075), 0.02 + 0.4 * 0.075, 0.65)):
+        values = np.array([_swing_bump(swing, t, settings) for t in times])
+        np.testing.assert_allclose(values[[0, -1], :2], 0.0, atol=1e-9)  # height, rate
+        assert values[:, 0].max() == pytest.approx(height, rel=1e-6)
+        assert (times[values[:, 0].argmax()] - 1.0) / 0.9 == pytest.approx(peak, abs=1e-3)
+        # the rate and acceleration are the height's derivatives
+        np.testing.assert_allclose(np.gradient(values[:, 0], times)[2:-2], values[2:-2, 1],
+                                   atol=2e-3)
+        np.testing.assert_allclose(np.gradient(values[:, 1], times)[5:-5], values[5:-5, 2],
+                                   atol=2e-2 * np.abs(values[:, 2]).max())
