@@ -52,6 +52,7 @@ is switched on.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,7 +60,7 @@ import pinocchio as pin
 
 from ..exceptions import InvalidInputError, SimulationError
 from ..wholebody.foot_schedule import FEET
-from .controller_kernels import GAIN_NAMES, assemble
+from .controller_kernels import GAIN_NAMES, assemble, kernel_cached
 
 #: ProxQP's "infinite" bound.
 INFINITY = 1e20
@@ -356,6 +357,10 @@ class ControllerQP:
         self._lower_bounds = np.empty(self.n_in)
         self._upper_bounds = np.empty(self.n_in)
         self._torque_offset = np.zeros(na)
+        if kernel_cached() is False:
+            logging.getLogger(__name__).warning(
+                "compiling the simulation controller's kernel once after installation (~20 s "
+                "of CPU, cached on disk; later runs load it in well under a second)")
 
     # ------------------------------------------------------------------ the problem
     def kinematics(self, q: np.ndarray, v: np.ndarray) -> None:

@@ -249,8 +249,24 @@ def assemble(gains, mass, weight, gravity, jacobians, velocities, drifts, rotati
             K[21 + r, nv + c] = scale * value
         rhs[21 + r] = scale * (tau_ff[r] - bias[6 + r])
     # ---- the cost
-    H[:, :] = K.T @ K
-    g[:] = -(K.T @ rhs)
+    # H = KᵀK over the rows' nonzero column ranges (tasks: a; centroidal: f̂; torques: all),
+    # plain loops (a BLAS product costs most of the kernel's compile time)
+    for c in range(n):
+        for d in range(n):
+            H[c, d] = 0.0
+        g[c] = 0.0
+    for r in range(K.shape[0]):
+        first, last = (0, nv) if r < 15 else ((nv, n) if r < 21 else (0, n))
+        for c in range(first, last):
+            value = K[r, c]
+            if value == 0.0:
+                continue
+            g[c] -= value * rhs[r]
+            for d in range(first, c + 1):
+                H[c, d] += value * K[r, d]
+    for c in range(n):
+        for d in range(c):
+            H[d, c] = H[c, d]
     for c in range(6):
         H[c, c] += w_regularization
     for c in range(na):
@@ -300,3 +316,15 @@ def assemble(gains, mass, weight, gravity, jacobians, velocities, drifts, rotati
     out_vectors[0, :3] = com
     out_vectors[1, :3] = linear
     out_vectors[1, 3:6] = angular
+
+
+def kernel_cached() -> bool | None:
+    """Whether numba's on-disk cache holds :func:`assemble` compiled (None: cannot tell).
+
+    Reads the cache index through numba's (private) cache API, as
+    :func:`wholebody_cwc.solvers.knot_ipm.kernels_cached` does.
+    """
+    try:
+        return bool(assemble._cache._cache_file._load_index())
+    except Exception:  # noqa: BLE001 - a numba without this API: no notice, nothing else
+        return None
