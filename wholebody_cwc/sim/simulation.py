@@ -1,9 +1,10 @@
 """Execute a tracked walk in MuJoCo with the inverse-dynamics controller, and judge it.
 
 :func:`simulate` steps MuJoCo at ``dt`` (1 ms) and runs :class:`~.controller.ControllerQP` every
-``control_period`` (1 ms) on the measured state (MuJoCo → Pinocchio through the
-:class:`~.state_map.StateMap`). The contact switches follow the plan's schedule
-(:func:`~wholebody_cwc.wholebody.foot_schedule.foot_schedule`), with touchdown handled:
+``control_period`` (2 ms: 500 Hz; the torques are held in between) on the measured state
+(MuJoCo → Pinocchio through the :class:`~.state_map.StateMap`). The contact switches follow
+the plan's schedule (:func:`~wholebody_cwc.wholebody.foot_schedule.foot_schedule`), with
+touchdown handled:
 
 * lift-off at the planned time (the feed-forward forces are already ~0 there);
 * **early contact**: a swing foot that touches the ground (normal force above
@@ -25,6 +26,7 @@ factor (simulated time / wall time, controller included).
 
 from __future__ import annotations
 
+import math
 import time as _time
 from dataclasses import asdict, dataclass, field
 
@@ -32,7 +34,7 @@ import numpy as np
 
 from ..exceptions import InvalidInputError
 from ..wholebody.foot_schedule import FEET
-from .controller import INFINITY, ControllerGains, ControllerQP, FootContact
+from .controller import INFINITY, ControllerGains, ControllerQP, FootContact, check_number
 from .engine import load_mujoco
 from .model import DEFAULT_DT, ContactOptions, SimModel, build_sim_model
 from .reference import WalkReference
@@ -60,15 +62,26 @@ class Push:
     duration: float = 0.1
 
     def __post_init__(self) -> None:
-        """Validate."""
-        impulse = np.asarray(self.impulse, float)
+        """Validate: a finite time, a finite 3-D impulse, a duration > 0.
+
+        Raises:
+            InvalidInputError: the message names the field, its value and the fix.
+        """
+        try:
+            impulse = np.asarray(self.impulse, float)
+        except (TypeError, ValueError):
+            impulse = np.full(1, np.nan)
         if impulse.shape != (3,) or not np.all(np.isfinite(impulse)):
-            raise InvalidInputError(f"Push.impulse = {self.impulse!r}; expected 3 numbers [N s].")
-        if not (np.isfinite(self.duration) and self.duration > 0 and np.isfinite(self.time)):
             raise InvalidInputError(
-                f"Push time {self.time!r} s, duration {self.duration!r} s; expected finite "
-                "values and a duration > 0."
+                f"Push.impulse = {self.impulse!r}; expected 3 finite numbers [N s] (world x, y, "
+                "z), e.g. (0, 20, 0) for 20 N s to the left."
             )
+        object.__setattr__(self, "time", check_number(
+            "Push", "time", self.time, "[s]", minimum=-np.inf,
+            fix="Give the push's start on the motion's clock."))
+        object.__setattr__(self, "duration", check_number(
+            "Push", "duration", self.duration, "[s]", strict=True,
+            fix="A push lasts some time: the force is impulse / duration (default 0.1 s)."))
         object.__setattr__(self, "impulse", tuple(float(x) for x in impulse))
 
 
@@ -78,7 +91,9 @@ class SimulationSettings:
 
     Attributes:
         dt: MuJoCo time step.
-        control_period: Controller period (a multiple of ``dt``; 1 ms: 1 kHz).
+        control_period: Controller period (a multiple of ``dt``; default 2 ms: 500 Hz, measured
+            equivalent to 1 kHz on the flat walks and pushes of docs/physics.md at half the
+            controller's cost).
         record_period: Sampling of ``sim.npz`` (a multiple of ``dt``).
         friction_scale: Factor on the ground's μ (the controller keeps the plan's μ).
         gains: The controller's :class:`~.controller.ControllerGains`.
@@ -94,6 +109,11 @@ class SimulationSettings:
             only) [m].
         impact_time: The friction ratio is not measured over this time after a touchdown
             (the impact's sliding) [s].
+        step_clearance: On a swing between footholds of different heights (|Δz| > 1 cm), the
+            bump grows by this fraction of |Δz| [-] ...
+        step_swing_peak: ... and peaks at this fraction of the swing [-] (0.5: in the middle;
+            the tracked motions lower the foot while its heel is still over the block it
+            leaves: G1 tilted, 24 mm inside its edge at 77 % of the swing).
         contact: MuJoCo's contact model (:class:`~.model.ContactOptions`).
         unload_time: A foot's normal force is ramped down to zero over this time before its
             planned lift-off [s].
@@ -102,7 +122,7 @@ class SimulationSettings:
     """
 
     dt: float = DEFAULT_DT
-    control_period: float = DEFAULT_DT
+    control_period: float = 2 * DEFAULT_DT
     record_period: float = 0.01
     friction_scale: float = 1.0
     gains: ControllerGains = field(default_factory=ControllerGains)
@@ -118,13 +138,66 @@ class SimulationSettings:
     contact: ContactOptions = field(default_factory=ContactOptions)
     impact_time: float = 0.02
     swing_clearance: float = 0.02
+    step_clearance: float = 0.4
+    step_swing_peak: float = 0.65
+
+    def __post_init__(self) -> None:
+        """Validate every field (units in the class docstring).
+
+        Raises:
+            InvalidInputError: the message names the field, its value and the fix.
+        """
+        owner = "SimulationSettings"
+        positive = {"dt": "[s] (MuJoCo's step; 1 ms is the tested value)",
+                    "control_period": "[s] (a multiple of dt)",
+                    "record_period": "[s] (a multiple of dt)",
+                    "friction_scale": "(a factor on the ground's mu)",
+                    "fall_drop": "[m]", "fall_distance": "[m]", "unload_time": "[s]"}
+        for name, unit in positive.items():
+            object.__setattr__(self, name, check_number(owner, name, getattr(self, name),
+                                                        unit, strict=True))
+        for name, unit in {"late_descent_speed": "[m/s]", "settle_time": "[s]",
+                           "impact_time": "[s]", "swing_clearance": "[m]"}.items():
+            object.__setattr__(self, name, check_number(
+                owner, name, getattr(self, name), unit,
+                fix="It cannot be negative; use 0 to switch it off."))
+        object.__setattr__(self, "step_clearance", check_number(
+            owner, "step_clearance", self.step_clearance, "(a fraction of the step height)",
+            fix="It cannot be negative; use 0 for the plain bump."))
+        object.__setattr__(self, "step_swing_peak", check_number(
+            owner, "step_swing_peak", self.step_swing_peak, "(a fraction of the swing)",
+            minimum=0.5, maximum=0.9, fix="0.5 is the symmetric bump."))
+        for name in ("early_contact_fraction", "contact_threshold"):
+            object.__setattr__(self, name, check_number(
+                owner, name, getattr(self, name), "(a fraction)", maximum=1.0))
+        if self.duration is not None:
+            object.__setattr__(self, "duration", check_number(
+                owner, "duration", self.duration, "[s]", strict=True,
+                fix="Pass None to simulate the whole motion."))
+        if not isinstance(self.gains, ControllerGains):
+            raise InvalidInputError(
+                f"{owner}.gains = {self.gains!r}; expected a ControllerGains "
+                "(wholebody_cwc.sim.ControllerGains(...)).")
+        if not isinstance(self.contact, ContactOptions):
+            raise InvalidInputError(
+                f"{owner}.contact = {self.contact!r}; expected a ContactOptions "
+                "(wholebody_cwc.sim.model.ContactOptions(...)).")
+        pushes = tuple(self.pushes) if isinstance(self.pushes, (list, tuple)) else None
+        if pushes is None or not all(isinstance(p, Push) for p in pushes):
+            raise InvalidInputError(
+                f"{owner}.pushes = {self.pushes!r}; expected a tuple of Push "
+                "(wholebody_cwc.sim.Push(time, impulse)).")
+        object.__setattr__(self, "pushes", pushes)
+        self.steps(self.control_period, "control_period")
+        self.steps(self.record_period, "record_period")
 
     def steps(self, period: float, name: str) -> int:
         """``period / dt`` as a whole number of steps (>= 1)."""
         n = int(round(period / self.dt))
         if n < 1 or abs(n * self.dt - period) > 1e-9:
             raise InvalidInputError(
-                f"{name} = {period!r} s is not a whole multiple of dt = {self.dt} s."
+                f"SimulationSettings.{name} = {period!r} s is not a whole multiple of dt = "
+                f"{self.dt} s; pick a period n * dt (e.g. {max(n, 1) * self.dt:g} s)."
             )
         return n
 
@@ -276,7 +349,8 @@ class _FootState:
         if self.active:
             normal = self.hold.rotation[:, 2]
             d = pose.translation - self.anchor_position
-            self.slip = max(self.slip, float(np.linalg.norm(d - (d @ normal) * normal)))
+            d -= (d @ normal) * normal
+            self.slip = max(self.slip, math.sqrt(float(d @ d)))
 
 
 def _foot_mu(plan) -> dict:
@@ -312,8 +386,6 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
     settings = settings or SimulationSettings()
     control_every = settings.steps(settings.control_period, "control_period")
     record_every = settings.steps(settings.record_period, "record_period")
-    if not 0 < settings.friction_scale:
-        raise InvalidInputError(f"friction_scale = {settings.friction_scale}; expected > 0.")
     reference = WalkReference(humanoid, plan, motion, dynamics)
     model_sim = sim_model or build_sim_model(humanoid, boxes, settings.dt,
                                              settings.friction_scale, settings.contact)
@@ -328,10 +400,6 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
         state = _FootState(foot, reference.schedule, pdata.oMf[controller.sole_ids[i]],
                            settings.contact_threshold * controller.weight)
         feet.append(state)
-    geom_foot = {}
-    for i, foot in enumerate(FEET):
-        for g in model_sim.foot_geoms[foot]:
-            geom_foot[g] = i
     actuator_index = model_sim.actuator_joints - 6
     effort = model_sim.effort_limit
     duration = reference.duration if settings.duration is None else float(settings.duration)
@@ -350,7 +418,6 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
     fell, fall_time = False, None
     statuses: dict[str, int] = {}
     iterations = 0
-    force6 = np.zeros(6)
     tau = np.zeros(humanoid.nv - 6)
     push_body = model_sim.root_body
 
@@ -360,89 +427,106 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
 
         bar = tqdm(total=n_steps, desc=f"simulation ({humanoid.name})", unit="ms",
                    leave=False, mininterval=0.5)
+    # load the controller's compiled kernel (numba's disk cache) before the clock starts
+    q, v = smap.to_pinocchio(data.qpos, data.qvel)
+    controller.build(q, v, reference.at(t0), [
+        state.contact(t0, settings.unload_time, unload_force) for state in feet])
     wall = _time.perf_counter()
+    # the ground's force on a foot: the external force on its body (only the soles touch the
+    # ground, and pushes act on the root), world axes
+    foot_bodies = []
+    for foot in FEET:
+        bodies = {int(mj.geom_bodyid[g]) for g in model_sim.foot_geoms[foot]}
+        if len(bodies) != 1:
+            raise InvalidInputError(
+                f"the {foot} foot's contact geoms lie on {len(bodies)} bodies; expected one "
+                "(build the model with build_sim_model).")
+        foot_bodies.append(bodies.pop())
+    sole_ids = controller.sole_ids
+    pushes = [(push.time, push.time + push.duration,
+               np.asarray(push.impulse, float) / push.duration) for push in settings.pushes]
+    pushed = False
+    dt = settings.dt
+    foot_force = np.zeros((2, 3))
+    touching = [False, False]
     for step in range(-n_settle, n_steps + 1):
-        t = t0 + max(step, 0) * settings.dt
-        # ---- ground forces on the feet
-        foot_force = np.zeros((2, 3))
-        touching = [False, False]
-        for c in range(data.ncon):
-            contact = data.contact[c]
-            g1, g2 = int(contact.geom[0]), int(contact.geom[1])
-            if g1 in geom_foot:
-                foot, sign = geom_foot[g1], -1.0
-            elif g2 in geom_foot:
-                foot, sign = geom_foot[g2], 1.0
-            else:
-                continue
-            mujoco.mj_contactForce(mj, data, c, force6)
-            frame = contact.frame.reshape(3, 3)
-            foot_force[foot] += sign * (frame.T @ force6[:3])
-        q, v = smap.to_pinocchio(data.qpos, data.qvel)
-        ref = reference.at(t)
-        if step % control_every == 0:
-            pin.framesForwardKinematics(pmodel, pdata, q)
+        t = t0 + max(step, 0) * dt
+        control = step % control_every == 0
+        record = step >= 0 and step % record_every == 0
+        if control or record:
+            mujoco.mj_rnePostConstraint(mj, data)  # cfrc_ext: the contact forces on the bodies
+            foot_force = data.cfrc_ext[foot_bodies, 3:]
+            q, v = smap.to_pinocchio(data.qpos, data.qvel)
+        if control:
+            controller.kinematics(q, v)
             for i, state in enumerate(feet):
-                pose = pdata.oMf[controller.sole_ids[i]]
+                pose = pdata.oMf[sole_ids[i]]
                 normal_force = float(foot_force[i] @ state.hold.rotation[:, 2])
                 touching[i] = normal_force > state.threshold
                 state.update(t, pose, normal_force, settings.early_contact_fraction)
                 state._mu_value = mus.get(state.hold.name, 1.0)
                 state.track_slip(pose)
-            ref = _swing_reference(ref, feet, t, settings.swing_clearance,
-                                   settings.late_descent_speed)
+            ref = _swing_reference(reference.at(t, reuse=True), feet, t, settings)
             out = controller.step(q, v, ref, [
-                state.contact(t, settings.unload_time, unload_force) for state in feet])
+                state.contact(t, settings.unload_time, unload_force) for state in feet],
+                update_kinematics=False)
             tau = out.tau
             statuses[out.status] = statuses.get(out.status, 0) + 1
             iterations += out.iterations
             data.ctrl[:] = tau[actuator_index]
-            com = pdata.com[0].copy()
-            deviation = float(np.linalg.norm(com - ref.com))
+            com = controller.com
+            offset = com - ref.com
+            deviation = float(np.sqrt(offset @ offset))
             if deviation > com_dev:
                 com_dev, com_dev_time = deviation, t
-            base_dev = max(base_dev, float(np.linalg.norm(q[:3] - ref.base_position)))
+            offset = q[:3] - ref.base_position
+            base_dev = max(base_dev, float(np.sqrt(offset @ offset)))
             for i, state in enumerate(feet):
                 if not state.active or t - state.touchdown_time < settings.impact_time:
                     continue
                 normal = state.hold.rotation[:, 2]
                 fn = float(foot_force[i] @ normal)
                 if fn > 0.05 * weight:
-                    ft = float(np.linalg.norm(foot_force[i] - fn * normal))
+                    tangential = foot_force[i] - fn * normal
+                    ft = float(np.sqrt(tangential @ tangential))
                     ratio = ft / fn / (state._mu_value * settings.friction_scale)
                     if ratio > friction_ratio:
                         friction_ratio, friction_time = ratio, t
             if com[2] < ref.com[2] - settings.fall_drop or deviation > settings.fall_distance:
                 fell, fall_time = True, t
-        if step >= 0 and (step % record_every == 0 or fell):
+        if record or (fell and step >= 0):
             records["t"].append(t)
             records["q"].append(q)
             records["v"].append(v)
             records["tau"].append(tau.copy())
             records["foot_force"].append(foot_force)
             records["foot_active"].append([s.active for s in feet])
-            records["foot_touching"].append(touching)
-            records["com"].append(pdata.com[0].copy())
+            records["foot_touching"].append(list(touching))
+            records["com"].append(controller.com.copy())
         if fell or step == n_steps:
             break
         if step < 0:
             com_dev = base_dev = friction_ratio = 0.0
-            for state in feet:
+            for i, state in enumerate(feet):
                 state.slip = 0.0
-                state.anchor_position = pdata.oMf[controller.sole_ids[FEET.index(state.foot)]
-                                                  ].translation.copy()
+                state.anchor_position = pdata.oMf[sole_ids[i]].translation.copy()
         # ---- pushes
-        data.xfrc_applied[push_body, :3] = 0.0
-        for push in settings.pushes:
-            if push.time <= t < push.time + push.duration:
-                data.xfrc_applied[push_body, :3] += np.asarray(push.impulse) / push.duration
+        if pushes:
+            force = np.zeros(3)
+            for start, end, value in pushes:
+                if start <= t < end:
+                    force += value
+            if pushed or force.any():
+                data.xfrc_applied[push_body, :3] = force
+                pushed = bool(force.any())
         mujoco.mj_step(mj, data)
-        ratios = np.abs(data.actuator_force) / effort
-        worst = int(np.argmax(ratios))
-        if ratios[worst] > torque_ratio:
-            torque_ratio, torque_time, torque_joint = float(ratios[worst]), t, worst
-        if bar is not None:
-            bar.update(1)
+        if control:
+            ratios = np.abs(data.actuator_force) / effort
+            worst = int(np.argmax(ratios))
+            if ratios[worst] > torque_ratio:
+                torque_ratio, torque_time, torque_joint = float(ratios[worst]), t, worst
+        if bar is not None and step % 100 == 0:
+            bar.update(100)
     elapsed = _time.perf_counter() - wall
     if bar is not None:
         bar.close()
@@ -495,29 +579,61 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
     )
 
 
-def _swing_reference(ref, feet, time: float, clearance: float, speed: float):
+#: A swing between footholds whose heights differ by more than this is a step [m].
+STEP_HEIGHT = 0.01
+
+
+def _swing_bump(swing, time: float, settings) -> tuple[float, float, float]:
+    """Height [m], rate [m/s] and acceleration [m/s^2] of the swing sole's extra clearance.
+
+    ``h sin²(π s^k)``, ``s = (t - t_0) / T``: zero height and rate at lift-off and touchdown,
+    the peak at ``s = 0.5^(1/k)``. On level ground ``h`` = ``swing_clearance``, ``k = 1``; on a
+    step of height Δz, ``h`` grows by ``step_clearance |Δz|`` and ``k`` puts the peak at
+    ``step_swing_peak`` (late: the foot is still high when its heel leaves the block's edge).
+    """
+    height = settings.swing_clearance
+    exponent = 1.0
+    step = abs(float(swing.touch_down.position[2] - swing.lift_off.position[2]))
+    if step > STEP_HEIGHT:
+        height += settings.step_clearance * step
+        exponent = math.log(0.5) / math.log(settings.step_swing_peak)
+    if height <= 0:
+        return 0.0, 0.0, 0.0
+    duration = swing.duration
+    phase = min(max((time - swing.start) / duration, 0.0), 1.0)
+    if phase <= 0.0 or phase >= 1.0:
+        return 0.0, 0.0, 0.0
+    k = exponent
+    u = phase**k
+    angle = 2.0 * math.pi * u
+    value = 0.5 * (1.0 - math.cos(angle))  # sin²(π u)
+    du = k * phase ** (k - 1.0)
+    ddu = k * (k - 1.0) * phase ** (k - 2.0) if k != 1.0 else 0.0
+    first = math.pi * math.sin(angle) * du  # d/ds
+    second = math.pi * math.sin(angle) * ddu + 2.0 * math.pi**2 * math.cos(angle) * du * du
+    return height * value, height * first / duration, height * second / duration**2
+
+
+def _swing_reference(ref, feet, time: float, settings):
     """The swing soles' references, adjusted (in place).
 
-    * during a planned swing of duration T, from lift-off time t_0: the motion's sole raised
-      by ``h sin²(π s)``, ``s = (t - t_0) / T`` along world z (``h`` = ``clearance``; zero
-      height, velocity and acceleration at both ends);
+    * during a planned swing: the motion's sole raised along world z by :func:`_swing_bump`;
     * a late foot (not on the ground at its planned touchdown): its reference moves on along the
-      surface normal into the ground at ``speed`` [m/s].
+      surface normal into the ground at ``late_descent_speed`` [m/s].
     """
+    speed = settings.late_descent_speed
     for i, state in enumerate(feet):
         if state.active:
             continue
         hold = state.schedule.foothold_at(state.foot, time)
         if hold is None:
             swing = state._swing_at(time)
-            if swing is None or clearance <= 0:
+            if swing is None:
                 continue
-            w = np.pi / swing.duration
-            phase = w * (time - swing.start)
-            # h sin²(φ) = h (1 - cos 2φ) / 2
-            ref.sole_position[i, 2] += 0.5 * clearance * (1.0 - np.cos(2 * phase))
-            ref.sole_velocity[i, 2] += clearance * w * np.sin(2 * phase)
-            ref.sole_acceleration[i, 2] += 2.0 * clearance * w * w * np.cos(2 * phase)
+            height, rate, acceleration = _swing_bump(swing, time, settings)
+            ref.sole_position[i, 2] += height
+            ref.sole_velocity[i, 2] += rate
+            ref.sole_acceleration[i, 2] += acceleration
             continue
         normal = hold.rotation[:, 2]
         late = time - hold.start
