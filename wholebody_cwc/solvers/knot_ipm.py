@@ -267,6 +267,43 @@ class KnotBandedQp:
         self.step_buffers = (np.empty(n), np.empty((N - 1) * nE), np.empty(m))
         self.refinement_buffers = (np.empty(n), np.empty((N - 1) * nE))
         self.nE, self.m = nE, m
+        # what refresh() needs to take new data into this structure
+        self._single, self._single_coef = single, A.data[A.indptr[single]]
+        self._multi, self._flat_row = multi, flat_row
+        self._bound_cols = bound_cols
+        self._p_nnz, self._lower_tri, self._by_knot = P.nnz, lower_tri, by_knot
+        self._shapes = (A.shape, G.shape, G.nnz, A.nnz)
+
+    def refresh(self, problem: QpProblem) -> None:
+        """Take the data of ``problem`` (same structure) into this analysed structure.
+
+        Only vectors and values change: the right-hand sides ``b`` (pinned values, boundary
+        conditions) and ``h`` (e.g. margin floor, momentum reference), the bounds' values, ``c``
+        and the values of ``P`` (same pattern). The analysis of ``__init__`` (permutation,
+        components, row templates, buffers) is kept: a re-plan with new boundary data skips it.
+        The matrices ``A`` and ``G`` must be those the structure was built from (their values
+        are part of the templates; not checked entry by entry, only their shapes and counts).
+
+        Raises:
+            KnotStructureError: the problem's shapes, finite bounds or cost pattern differ.
+        """
+        A, G = problem.A, problem.G
+        bound_cols, _, bound_rhs = finite_bound_entries(problem)
+        P = problem.P.tocoo()
+        if ((A.shape, G.shape, G.nnz, A.nnz) != self._shapes or P.nnz != self._p_nnz
+                or not np.array_equal(bound_cols, self._bound_cols)):
+            raise KnotStructureError(
+                "refresh: the problem's structure (shapes, finite bounds or cost pattern) "
+                "differs from the analysed one; build a new KnotBandedQp."
+            )
+        self.fixed_val = problem.b[self._single] / self._single_coef
+        self.bvec[self._flat_row] = problem.b[self._multi]
+        col = self.new_col
+        self.c[col] = problem.c
+        self.P = sp.csr_matrix((P.data, (col[P.row], col[P.col])), (self.n, self.n))
+        self.p_val = P.data[self._lower_tri][self._by_knot]
+        h = np.concatenate([problem.h, bound_rhs])
+        self.h = h[self.row_order] / self.row_norm
 
     def original(self, x: np.ndarray) -> np.ndarray:
         """A vector in the problem's own variable order."""
@@ -546,11 +583,31 @@ class KnotIpmBackend(QpBackend):
         self.gap_tolerance = gap_tolerance
         warm_up()
 
-    def solve(self, problem: QpProblem, initial_guess: np.ndarray | None = None) -> QpSolution:
-        """Solve; a non-knot-banded or unsolved QP goes to PIQP (``raw_status`` says why)."""
+    def structure(self, problem: QpProblem) -> KnotBandedQp | None:
+        """The analysed structure of ``problem`` to pass to :meth:`solve` (None: not banded).
+
+        For repeated solves of one problem with new data (receding-horizon re-plans): analyse
+        once, then ``solve(problem, structure=s)`` refreshes only its data
+        (:meth:`KnotBandedQp.refresh`).
+        """
+        try:
+            return KnotBandedQp(problem)
+        except KnotStructureError:
+            return None
+
+    def solve(self, problem: QpProblem, initial_guess: np.ndarray | None = None,
+              structure: KnotBandedQp | None = None) -> QpSolution:
+        """Solve; a non-knot-banded or unsolved QP goes to PIQP (``raw_status`` says why).
+
+        ``structure``: the analysis of an earlier problem of the same structure
+        (:meth:`structure`); its data are refreshed from ``problem`` instead of analysing anew.
+        """
         start = time.perf_counter()
         try:
-            structure = KnotBandedQp(problem)
+            if structure is not None:
+                structure.refresh(problem)
+            else:
+                structure = KnotBandedQp(problem)
         except KnotStructureError as error:
             reason = f"not knot-banded ({error})"
             iterations = 0
