@@ -127,18 +127,145 @@ def _run_cvxpy(case: str, plan_dict: dict, repeat: int) -> dict:
     }
 
 
+#: Re-plan benchmark (``replan-1.6s``): start times along the default flat walk and samples a
+#: start time; perturbations: CoM offsets [m] and velocity kicks [m/s] in random horizontal
+#: directions (seeded).
+REPLAN_STARTS = 8
+REPLAN_COM_OFFSET = (0.01, 0.04)
+REPLAN_VELOCITY_KICK = (0.1, 0.3)
+REPLAN_SEED = 19
+
+
+def _percentile(values, q: float) -> float:
+    import numpy as np
+
+    return float(np.percentile(np.asarray(values, dtype=float), q))
+
+
+def replan_benchmark(samples: int = 5, starts: int = REPLAN_STARTS, horizon: float = 1.6,
+                     seed: int = REPLAN_SEED, cold: bool = True, progress: bool = True,
+                     setup=None) -> list[dict]:
+    """Rows ``replan-1.6s`` (structure kept) and ``replan-1.6s-cold`` (rebuilt every time).
+
+    The nominal plan is the default Talos flat walk's first CWC plan (:func:`run_walk`'s
+    schedule, derived regions, :func:`walk_plan_weights`, the same boundary conditions; the
+    walk's momentum re-plan, which needs the whole-body tracker, is left out). At ``starts``
+    start times spread over the walk (each with a full horizon), one re-plan from the nominal
+    state builds that start knot's problem, then ``samples`` re-plans from perturbed states
+    (CoM offset of :data:`REPLAN_COM_OFFSET` m and velocity kick of
+    :data:`REPLAN_VELOCITY_KICK` m/s, uniform, in a random horizontal direction each) are
+    timed; the cold row re-plans the same states with a new
+    :class:`~wholebody_cwc.planning.receding.RecedingHorizonPlanner` each time (problem built
+    and analysed anew). ``solve_time_s`` is the median, ``solve_time_p95_s`` the 95th
+    percentile of the re-plans' wall time [s] (update, solve, plan), ``cpu_time_s`` the median
+    process time (less sensitive to the other processes of a shared machine).
+
+    Args:
+        samples: Perturbed states a start time.
+        starts: Start times along the walk.
+        horizon: Horizon [s].
+        seed: Seed of the perturbations.
+        cold: Also the ``replan-1.6s-cold`` row.
+        progress: Progress bar.
+        setup: ``(planner, nominal)`` to use instead of planning the walk (tests).
+    """
+    import time
+
+    import numpy as np
+    from tqdm import tqdm
+
+    from .planning.receding import RecedingHorizonPlanner
+
+    if setup is None:
+        from .walk import walk_plan_weights, walk_schedule
+
+        robot = Humanoid.from_name("talos")
+        _, left, right, schedule = walk_schedule("flat", robot)
+        planner = CwcPlanner(schedule, robot.mass, robot.name, regions="derived",
+                             nominal_com_height=robot.nominal_com_height)
+        final_com = schedule.phases[-1].support_center + [0.0, 0.0, robot.nominal_com_height]
+        if not planner.regions[-1].contains(final_com, 0.0):
+            final_com = None
+        boundary = BoundaryConditions(initial_com=robot.nominal_com_over(left, right),
+                                      final_com=final_com)
+        nominal = planner.plan(boundary, weights=walk_plan_weights()[0])
+    else:
+        planner, nominal = setup
+    grid = planner.schedule.t
+    last = grid[-1] - horizon
+    times = np.linspace(grid[0] + 0.2, max(grid[0] + 0.2, last), starts)
+    rng = np.random.default_rng(seed)
+    states = []
+    for t in times:
+        i0 = int(np.searchsorted(grid, t + 1e-9, side="right") - 1)
+        for _ in range(samples):
+            angle = rng.uniform(0.0, 2.0 * np.pi)
+            direction = np.array([np.cos(angle), np.sin(angle), 0.0])
+            offset = rng.uniform(*REPLAN_COM_OFFSET)
+            kick = rng.uniform(*REPLAN_VELOCITY_KICK)
+            states.append((float(t), nominal.r[i0] + offset * direction,
+                           nominal.rd[i0] + kick * direction, nominal.k_G[i0]))
+    kept = RecedingHorizonPlanner(planner, nominal, horizon)
+    bar = tqdm(total=len(times) + len(states) * (1 + cold), desc="bench replan",
+               disable=not progress)
+    builds = []
+    for t in times:  # build every start knot's problem once (from the nominal state)
+        i0 = kept.knots(t)[0]
+        result = kept.replan(t, nominal.r[i0], nominal.rd[i0], nominal.k_G[i0])
+        builds.append(result.wall_time_s)
+        bar.update(1)
+    rows = []
+    modes = [("replan-1.6s", True)] + ([("replan-1.6s-cold", False)] if cold else [])
+    for case, keep in modes:
+        wall, cpu, iterations, results = [], [], [], []
+        for t, com, velocity, momentum in states:
+            replanner = kept if keep else RecedingHorizonPlanner(planner, nominal, horizon)
+            clock = time.process_time()
+            result = replanner.replan(t, com, velocity, momentum)
+            cpu.append(time.process_time() - clock)
+            wall.append(result.wall_time_s)
+            iterations.append(result.iterations)
+            results.append(result)
+            bar.update(1)
+        statuses = [r.status for r in results]
+        plan = next((r.plan for r in results if r.plan is not None), None)
+        rows.append({
+            "case": case,
+            "solver": kept.backend.name,
+            "knots": int(np.median([r.horizon_knots for r in results])),
+            "n_variables": None if plan is None else plan.solver["n_variables"],
+            "n_constraints": None if plan is None else plan.solver["n_constraints"],
+            "build_time_s": statistics.median(builds) if keep else None,
+            "solve_time_s": statistics.median(wall),
+            "solve_time_p95_s": _percentile(wall, 95),
+            "solve_time_min_s": min(wall),
+            "cpu_time_s": statistics.median(cpu),
+            "iterations": int(np.median(iterations)),
+            "objective": None,
+            "status": ", ".join(f"{s} {statuses.count(s)}" for s in dict.fromkeys(statuses)),
+            "structure_reused": all(r.structure_reused for r in results) if keep else False,
+            "runs": len(results),
+        })
+    bar.close()
+    return rows
+
+
 def run_benchmarks(
     solvers=("knot-ipm", "piqp", "clarabel", "proxsuite"),
     repeat: int = 5,
     scaling=SCALING_KNOTS,
     cvxpy: bool = True,
     progress: bool = True,
+    replan_samples: int = 0,
 ) -> dict:
     """Run every benchmark case; returns ``{"machine": ..., "rows": [...]}``.
 
     Each solver's scaling sweep is timed in interleaved rounds (:func:`_run_interleaved`), so
     that time(4000) / time(500) compares like with like on this shared machine; each backend's
     paper-flat runs go back to back.
+
+    ``replan_samples`` > 0 adds the re-plan rows (:func:`replan_benchmark`, that many perturbed
+    states a start time).
 
     Raises:
         InvalidInputError: ``repeat`` not a whole number >= 1, a knot count < 2, or solvers
@@ -203,6 +330,8 @@ def run_benchmarks(
             rows.append(_run_cvxpy(case, reference, repeat))
             bar.update(1)
     bar.close()
+    if replan_samples:
+        rows += replan_benchmark(replan_samples, progress=progress)
     return {"machine": machine_info(), "rows": rows}
 
 
@@ -210,7 +339,7 @@ def format_table(result: dict) -> str:
     """The benchmark rows as a text table."""
     header = (
         f"{'case':<22}{'solver':<16}{'knots':>6}{'vars':>8}{'rows':>8}{'build s':>9}"
-        f"{'solve s':>9}{'iter':>6}  {'objective':>14}  status"
+        f"{'solve s':>9}{'p95 s':>9}{'iter':>6}  {'objective':>14}  status"
     )
     lines = [header, "-" * len(header)]
     for row in result["rows"]:
@@ -223,7 +352,8 @@ def format_table(result: dict) -> str:
         lines.append(
             f"{row['case']:<22}{row['solver']:<16}{row['knots']:>6}"
             f"{fmt(row.get('n_variables'), '>8')}{fmt(row.get('n_constraints'), '>8')}"
-            f"{fmt(row.get('build_time_s'), '>9.3f')}{fmt(row.get('solve_time_s'), '>9.3f')}"
+            f"{fmt(row.get('build_time_s'), '>9.3f')}{fmt(row.get('solve_time_s'), '>9.4f')}"
+            f"{fmt(row.get('solve_time_p95_s'), '>9.4f')}"
             f"{fmt(row.get('iterations'), '>6')}  {fmt(row.get('objective'), '>14.6f')}  "
             f"{row['status']}"
         )

@@ -312,7 +312,10 @@ def _bench(args) -> int:
     default = "knot-ipm,piqp,clarabel" if args.quick else "knot-ipm,piqp,clarabel,proxsuite"
     solvers = tuple((args.solvers or default).split(","))
     scaling = SCALING_KNOTS if not args.quick else (250, 500)
-    result = run_benchmarks(solvers, repeat=args.repeat, scaling=scaling, cvxpy=not args.no_cvxpy)
+    # re-plan rows (replan-1.6s, replan-1.6s-cold): perturbed states a start time
+    samples = 0 if args.no_replan else (3 if args.quick else 8)
+    result = run_benchmarks(solvers, repeat=args.repeat, scaling=scaling, cvxpy=not args.no_cvxpy,
+                            replan_samples=samples)
     print(format_table(result))
     if args.json:
         print(f"wrote {save_json(result, args.json)}")
@@ -574,6 +577,11 @@ def build_parser() -> argparse.ArgumentParser:
         "(ProxSuite needs ~100 s on paper-flat)",
     )
     bench.add_argument("--no-cvxpy", action="store_true", help="skip the cvxpy-clarabel row")
+    bench.add_argument(
+        "--no-replan", action="store_true",
+        help="skip the receding-horizon rows replan-1.6s and replan-1.6s-cold (8 start times "
+        "along the default flat walk, 8 perturbed states each; --quick: 3)",
+    )
     bench.set_defaults(func=_bench)
     return parser
 

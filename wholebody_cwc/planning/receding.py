@@ -37,6 +37,7 @@ least-violating plan with status ``"relaxed"`` and the violated knots.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import time
 from dataclasses import dataclass, field, replace
 
@@ -57,6 +58,8 @@ from .weights import CwcWeights
 DEFAULT_HORIZON = 1.6
 #: Terminal conditions of the horizon problem.
 TERMINALS = ("nominal",)
+#: Momentum bounds of the horizon problem (:class:`RecedingHorizonPlanner`).
+MOMENTUM_BOUNDS = ("nominal", "bounding-box")
 #: Statuses of a :class:`ReplanResult`.
 STATUSES = ("solved", "relaxed", "failed")
 #: Backend of the relaxed problem when the re-plan's backend does not solve it (its large slack
@@ -124,6 +127,13 @@ class RecedingHorizonPlanner:
         solver: QP backend name or instance (None: :data:`DEFAULT_SOLVER`, ``knot-ipm``).
         terminal: Terminal condition, ``"nominal"`` (the nominal's state at the horizon's end).
         weights: Objective weights of the re-plans (None: the nominal plan's).
+        momentum_bound: ``"nominal"`` (the planner's bound, e.g. eq. 18 over the derived
+            regions' up to 20 vertices: 160 rows a knot, the nominal plan's QP exactly) or
+            ``"bounding-box"``: s bounds |k_G|_1 over each region's axis-aligned bounding box
+            (the exact box reduction of eq. 18, 20 rows and 6 auxiliaries a knot; the CoM
+            region constraint stays the polytope). The box contains the region, so s is still
+            an upper bound of |k_G|_1 (looser: the plan's momentum term differs from the
+            nominal's); about 5x fewer inequality rows (docs/replanning.md).
         linearize: When the nominal plan has no momentum linearization, bound k_G linearized
             at the nominal's (r, ṙ) (8 rows a knot, :meth:`CwcProblem._momentum_rows_linearized`)
             instead of eq. 18 over the region's vertices (8 a vertex). Fewer rows, but
@@ -146,6 +156,7 @@ class RecedingHorizonPlanner:
         terminal: str = "nominal",
         weights: CwcWeights | None = None,
         linearize: bool = False,
+        momentum_bound: str = "nominal",
     ):
         """Check the inputs and keep the nominal plan (see the class docstring)."""
         if not isinstance(planner, CwcPlanner):
@@ -186,6 +197,19 @@ class RecedingHorizonPlanner:
             )
         self.planner, self.nominal = planner, nominal
         self.terminal, self.weights = terminal, weights
+        if momentum_bound not in MOMENTUM_BOUNDS:
+            raise InvalidInputError(
+                f"momentum_bound = {momentum_bound!r}; expected one of "
+                f"{', '.join(MOMENTUM_BOUNDS)}."
+            )
+        if momentum_bound == "bounding-box" and (linearize or (
+                nominal.momentum_linearization is not None)):
+            raise InvalidInputError(
+                "momentum_bound='bounding-box' with a momentum linearization (linearize=True or "
+                "a nominal plan that has one): choose one bound of k_G; use "
+                "momentum_bound='nominal'."
+            )
+        self.momentum_bound = momentum_bound
         self.backend = get_backend(DEFAULT_SOLVER if solver is None else solver)
         self.builds = 0  #: CwcProblems built so far (one per start knot and relax mode)
         self._windows: dict[int, _Window] = {}
@@ -258,9 +282,16 @@ class RecedingHorizonPlanner:
             linearization = None
             if self._linearization is not None:
                 linearization = tuple(x[i0 : i1 + 1] for x in self._linearization)
+            regions, bound = view.regions, view.momentum_bound
+            if self.momentum_bound == "bounding-box":  # box reduction over the bounding boxes
+                regions = [region if region.is_box else dataclasses.replace(
+                    region, box_center=0.5 * (region.vertices.min(0) + region.vertices.max(0)),
+                    box_half_sizes=0.5 * (region.vertices.max(0) - region.vertices.min(0)))
+                    for region in regions]
+                bound = "box"
             problem = CwcProblem(
-                view.schedule, view.mass, view.cones, view.regions, view.disturbance_points,
-                view.disturbance_norm, boundary, weights, view.momentum_bound,
+                view.schedule, view.mass, view.cones, regions, view.disturbance_points,
+                view.disturbance_norm, boundary, weights, bound,
                 view.margin_lower_bound, view.gravity, relax, objective=view.objective,
                 nominal_com_height=self._height, momentum_linearization=linearization,
             )
