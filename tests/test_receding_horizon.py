@@ -206,9 +206,11 @@ def test_bench_rows(nominal):
     from wholebody_cwc.benchmark import format_table, machine_info, replan_benchmark
 
     rows = replan_benchmark(samples=1, starts=2, progress=False, setup=nominal)
-    assert [row["case"] for row in rows] == ["replan-1.6s", "replan-1.6s-cold"]
+    assert [row["case"] for row in rows] == ["replan-1.6s", "replan-1.6s-cold",
+                                             "replan-1.6s-bbox"]
     for row in rows:
         assert row["knots"] == 65 and row["runs"] == 2
         assert 0 < row["solve_time_s"] <= row["solve_time_p95_s"]
     assert rows[0]["structure_reused"] and not rows[1]["structure_reused"]
+    assert rows[2]["structure_reused"] and rows[2]["n_constraints"] < rows[0]["n_constraints"]
     assert "replan-1.6s-cold" in format_table({"machine": machine_info(), "rows": rows})

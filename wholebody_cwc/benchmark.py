@@ -145,7 +145,10 @@ def _percentile(values, q: float) -> float:
 def replan_benchmark(samples: int = 5, starts: int = REPLAN_STARTS, horizon: float = 1.6,
                      seed: int = REPLAN_SEED, cold: bool = True, progress: bool = True,
                      setup=None) -> list[dict]:
-    """Rows ``replan-1.6s`` (structure kept) and ``replan-1.6s-cold`` (rebuilt every time).
+    """Rows ``replan-1.6s`` (kept), ``replan-1.6s-cold`` (rebuilt), ``replan-1.6s-bbox``.
+
+    ``replan-1.6s-bbox`` keeps the structure too, with the momentum bound over the regions'
+    bounding boxes (``momentum_bound="bounding-box"``: 2.6x fewer inequality rows).
 
     The nominal plan is the default Talos flat walk's first CWC plan (:func:`run_walk`'s
     schedule, derived regions, :func:`walk_plan_weights`, the same boundary conditions; the
@@ -206,20 +209,24 @@ def replan_benchmark(samples: int = 5, starts: int = REPLAN_STARTS, horizon: flo
             states.append((float(t), nominal.r[i0] + offset * direction,
                            nominal.rd[i0] + kick * direction, nominal.k_G[i0]))
     kept = RecedingHorizonPlanner(planner, nominal, horizon)
-    bar = tqdm(total=len(times) + len(states) * (1 + cold), desc="bench replan",
+    boxed = RecedingHorizonPlanner(planner, nominal, horizon, momentum_bound="bounding-box")
+    bar = tqdm(total=2 * len(times) + len(states) * (2 + cold), desc="bench replan",
                disable=not progress)
-    builds = []
+    builds = {True: [], "bbox": []}
     for t in times:  # build every start knot's problem once (from the nominal state)
-        i0 = kept.knots(t)[0]
-        result = kept.replan(t, nominal.r[i0], nominal.rd[i0], nominal.k_G[i0])
-        builds.append(result.wall_time_s)
-        bar.update(1)
+        for key, replanner in ((True, kept), ("bbox", boxed)):
+            i0 = replanner.knots(t)[0]
+            result = replanner.replan(t, nominal.r[i0], nominal.rd[i0], nominal.k_G[i0])
+            builds[key].append(result.wall_time_s)
+            bar.update(1)
     rows = []
-    modes = [("replan-1.6s", True)] + ([("replan-1.6s-cold", False)] if cold else [])
+    modes = [("replan-1.6s", True)] + ([("replan-1.6s-cold", False)] if cold else []) + [
+        ("replan-1.6s-bbox", "bbox")]
     for case, keep in modes:
         wall, cpu, iterations, results = [], [], [], []
         for t, com, velocity, momentum in states:
-            replanner = kept if keep else RecedingHorizonPlanner(planner, nominal, horizon)
+            replanner = {True: kept, "bbox": boxed}.get(keep) or RecedingHorizonPlanner(
+                planner, nominal, horizon)
             clock = time.process_time()
             result = replanner.replan(t, com, velocity, momentum)
             cpu.append(time.process_time() - clock)
@@ -235,7 +242,7 @@ def replan_benchmark(samples: int = 5, starts: int = REPLAN_STARTS, horizon: flo
             "knots": int(np.median([r.horizon_knots for r in results])),
             "n_variables": None if plan is None else plan.solver["n_variables"],
             "n_constraints": None if plan is None else plan.solver["n_constraints"],
-            "build_time_s": statistics.median(builds) if keep else None,
+            "build_time_s": statistics.median(builds[keep]) if keep else None,
             "solve_time_s": statistics.median(wall),
             "solve_time_p95_s": _percentile(wall, 95),
             "solve_time_min_s": min(wall),
@@ -244,6 +251,7 @@ def replan_benchmark(samples: int = 5, starts: int = REPLAN_STARTS, horizon: flo
             "objective": None,
             "status": ", ".join(f"{s} {statuses.count(s)}" for s in dict.fromkeys(statuses)),
             "structure_reused": all(r.structure_reused for r in results) if keep else False,
+            "momentum_bound": "bounding-box" if keep == "bbox" else "vertices (eq. 18)",
             "runs": len(results),
         })
     bar.close()

@@ -579,8 +579,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--no-cvxpy", action="store_true", help="skip the cvxpy-clarabel row")
     bench.add_argument(
         "--no-replan", action="store_true",
-        help="skip the receding-horizon rows replan-1.6s and replan-1.6s-cold (8 start times "
-        "along the default flat walk, 8 perturbed states each; --quick: 3)",
+        help="skip the receding-horizon rows replan-1.6s, replan-1.6s-cold and replan-1.6s-bbox "
+        "(the default flat walk, 8 perturbed states at each of 8 start times; --quick: 3)",
     )
     bench.set_defaults(func=_bench)
     return parser
