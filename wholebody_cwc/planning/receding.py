@@ -134,7 +134,7 @@ class RecedingHorizonPlanner:
             region constraint stays the polytope). The box contains the region, so s is still
             an upper bound of |k_G|_1 (looser: the plan's momentum term differs from the
             nominal's); the bound's rows 8x fewer (1300 instead of 10 400 on 65 knots), all
-            rows 2.6x fewer (docs/replanning.md).
+            rows (equality, inequality) 2.9x fewer: 4845 instead of 13 945 (docs/replanning.md).
         linearize: When the nominal plan has no momentum linearization, bound k_G linearized
             at the nominal's (r, ṙ) (8 rows a knot, :meth:`CwcProblem._momentum_rows_linearized`)
             instead of eq. 18 over the region's vertices (8 a vertex). Fewer rows, but
