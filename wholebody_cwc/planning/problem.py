@@ -141,6 +141,33 @@ def _stacked_csr(blocks: list, n_columns: int) -> sp.csr_matrix:
     return sp.csr_matrix((data, indices, indptr), (len(row_nnz), n_columns))
 
 
+def extreme_vertices(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(v, α)`` pairs of eq. 18 that can attain ``max_v α.(v × ṙ)`` for some ṙ.
+
+    For each sign vector α (:data:`SIGNS`) the vertices on the convex hull of their projection
+    onto the plane orthogonal to α (α and -α share it); all vertices where that projection is
+    degenerate (fewer than 3 points or collinear). Rows ordered α-major.
+    """
+    vertices = np.asarray(vertices, dtype=float)
+    out_v, out_a = [], []
+    for alpha in SIGNS:
+        keep = np.arange(len(vertices))
+        if len(vertices) > 3:
+            from scipy.spatial import ConvexHull, QhullError
+
+            axis = alpha / np.linalg.norm(alpha)
+            u = np.cross(axis, [1.0, 0.0, 0.0])
+            u /= np.linalg.norm(u)
+            plane = np.column_stack([vertices @ u, vertices @ np.cross(axis, u)])
+            try:
+                keep = np.sort(ConvexHull(plane).vertices)
+            except QhullError:  # degenerate projection: keep every vertex
+                pass
+        out_v.append(vertices[keep])
+        out_a.append(np.tile(alpha, (len(keep), 1)))
+    return np.vstack(out_v), np.vstack(out_a)
+
+
 @dataclass(frozen=True)
 class BoundaryConditions:
     """Initial and final conditions of the plan (SI units, world frame).
@@ -661,11 +688,17 @@ class CwcProblem:
                           self.n_variables, b)
 
     def _momentum_rows_vertices(self):
-        """Eq. 18 literally: ``α.k_O - m α.(v_j × ṙ) - s <= 0`` for 8 α and every vertex v_j."""
-        counts = np.array([len(region.vertices) for region in self.regions]) * len(SIGNS)
-        vertex = np.vstack([np.repeat(region.vertices, len(SIGNS), axis=0)
-                            for region in self.regions])
-        alpha = np.vstack([np.tile(SIGNS, (len(region.vertices), 1)) for region in self.regions])
+        """Eq. 18: ``α.k_O - m α.(v_j × ṙ) - s <= 0`` for 8 α and the vertices v_j that count.
+
+        ``α.(v × ṙ) = v.(ṙ × α)`` and ``ṙ × α`` is orthogonal to α, so the maximum over the
+        region's vertices depends only on their projection onto the plane orthogonal to α: a
+        vertex inside the projected hull never attains it, and its row is dropped (exact; on the
+        derived regions' 20-vertex polytopes about half the rows, :func:`extreme_vertices`).
+        """
+        pairs = [extreme_vertices(region.vertices) for region in self.regions]
+        counts = np.array([len(vertex) for vertex, _ in pairs])
+        vertex = np.vstack([vertex for vertex, _ in pairs])
+        alpha = np.vstack([alpha for _, alpha in pairs])
         # α.(v × ṙ) = ṙ.(α × v), so the ṙ coefficient of -m α.(v × ṙ) is m (v × α)
         values = np.hstack([alpha, self.mass * np.cross(vertex, alpha), -np.ones((len(alpha), 1))])
         offsets = np.concatenate([K + np.arange(3), RD + np.arange(3), [S]])
