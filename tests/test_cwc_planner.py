@@ -405,3 +405,20 @@ def test_region_kinds_polytope_and_ellipsoid(tmp_path):
         nominal_com_height=scenario.robot.nominal_com_height,
     ).plan(BoundaryConditions(initial_com=scenario.initial_com))
     assert written.solver["objective"] == pytest.approx(reference.solver["objective"], rel=1e-9)
+
+
+def test_pruned_vertices_of_eq_18_attain_the_same_maximum():
+    """extreme_vertices keeps, per α, every vertex that can attain max_v α.(v × ṙ) (exact)."""
+    from wholebody_cwc.planning.problem import SIGNS, extreme_vertices
+
+    rng = np.random.default_rng(18)
+    vertices = rng.normal(size=(20, 3)) * [0.1, 0.1, 0.05] + [0.0, 0.0, 0.9]
+    kept_v, kept_a = extreme_vertices(vertices)
+    assert len(kept_v) < 8 * len(vertices)
+    for rd in rng.normal(size=(200, 3)):
+        for alpha in SIGNS:
+            full = np.max(np.cross(vertices, rd) @ alpha)
+            mine = kept_v[np.all(kept_a == alpha, axis=1)]
+            assert np.max(np.cross(mine, rd) @ alpha) == pytest.approx(full, abs=1e-12)
+    box = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+    assert len(extreme_vertices(box)[0]) == 8 * 6  # a hexagon per α
