@@ -148,7 +148,7 @@ def replan_benchmark(samples: int = 5, starts: int = REPLAN_STARTS, horizon: flo
     """Rows ``replan-1.6s`` (kept), ``replan-1.6s-cold`` (rebuilt), ``replan-1.6s-bbox``.
 
     ``replan-1.6s-bbox`` keeps the structure too, with the momentum bound over the regions'
-    bounding boxes (``momentum_bound="bounding-box"``: 2.9x fewer rows).
+    bounding boxes (``momentum_bound="bounding-box"``: 1.8x fewer rows).
 
     The nominal plan is the default Talos flat walk's first CWC plan (:func:`run_walk`'s
     schedule, derived regions, :func:`walk_plan_weights`, the same boundary conditions; the

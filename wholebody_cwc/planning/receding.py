@@ -128,19 +128,20 @@ class RecedingHorizonPlanner:
         terminal: Terminal condition, ``"nominal"`` (the nominal's state at the horizon's end).
         weights: Objective weights of the re-plans (None: the nominal plan's).
         momentum_bound: ``"nominal"`` (the planner's bound, e.g. eq. 18 over the derived
-            regions' up to 20 vertices: 160 rows a knot, the nominal plan's QP exactly) or
+            regions' pruned vertices: about 80 rows a knot, the nominal plan's QP exactly) or
             ``"bounding-box"``: s bounds |k_G|_1 over each region's axis-aligned bounding box
             (the exact box reduction of eq. 18, 20 rows and 6 auxiliaries a knot; the CoM
             region constraint stays the polytope). The box contains the region, so s is still
             an upper bound of |k_G|_1 (looser: the plan's momentum term differs from the
-            nominal's); the bound's rows 8x fewer (1300 instead of 10 400 on 65 knots), all
-            rows (equality, inequality) 2.9x fewer: 4845 instead of 13 945 (docs/replanning.md).
+            nominal's); on the default walk's 65-knot horizon 4 845 rows instead of 8 599, 21
+            iterations instead of 26 (docs/replanning.md).
         linearize: When the nominal plan has no momentum linearization, bound k_G linearized
             at the nominal's (r, ṙ) (8 rows a knot, :meth:`CwcProblem._momentum_rows_linearized`)
             instead of eq. 18 over the region's vertices (8 a vertex). Fewer rows, but
             measured *slower* with knot-ipm (the rows differ knot by knot, so no shared row
             templates, and they join r, ṙ, k_O and s in one component): 100 ms instead of
-            65 ms median on the default walk's 65-knot horizon (docs/replanning.md). The
+            65 ms median on the default walk's 65-knot horizon, measured before the vertex
+            pruning of eq. 18 (docs/replanning.md). The
             nominal's own linearization (e.g. the walk's momentum re-plan) is always kept.
 
     Raises:
