@@ -62,6 +62,9 @@ TERMINALS = ("nominal",)
 MOMENTUM_BOUNDS = ("nominal", "bounding-box")
 #: Statuses of a :class:`ReplanResult`.
 STATUSES = ("solved", "relaxed", "failed")
+#: knot-ipm iterations of a re-plan's plain problem before it is taken for infeasible and the
+#: relaxed problem is solved (feasible re-plans of the default walk: 20-35 iterations).
+PLAIN_ITERATIONS = 50
 #: Backend of the relaxed problem when the re-plan's backend does not solve it (its large slack
 #: penalties are badly scaled, see :meth:`CwcPlanner._diagnose`).
 RELAXED_FALLBACK_SOLVER = "clarabel"
@@ -438,5 +441,9 @@ class RecedingHorizonPlanner:
                 if structure is None:  # not knot-banded: knot-ipm hands it to PIQP
                     return self.backend.solve(qp)
                 window.structures[relax] = structure
-            return self.backend.solve(qp, structure=structure)
+            # the plain problem: no PIQP fallback, at most PLAIN_ITERATIONS; an infeasible push
+            # then goes to the relaxed problem at once (with PIQP's 500 iterations first, a
+            # 3 m/s push took 4.5 s instead of 0.5 s)
+            return self.backend.solve(qp, structure=structure, fallback=relax,
+                                      max_iterations=None if relax else PLAIN_ITERATIONS)
         return self.backend.solve(qp, window.guesses.get(relax))

@@ -596,11 +596,16 @@ class KnotIpmBackend(QpBackend):
             return None
 
     def solve(self, problem: QpProblem, initial_guess: np.ndarray | None = None,
-              structure: KnotBandedQp | None = None) -> QpSolution:
+              structure: KnotBandedQp | None = None, fallback: bool = True,
+              max_iterations: int | None = None) -> QpSolution:
         """Solve; a non-knot-banded or unsolved QP goes to PIQP (``raw_status`` says why).
 
         ``structure``: the analysis of an earlier problem of the same structure
         (:meth:`structure`); its data are refreshed from ``problem`` instead of analysing anew.
+        ``fallback=False``: no PIQP; an unsolved QP returns knot-ipm's own status (e.g.
+        ``"max_iterations"``), for callers with a plan B of their own (a re-plan in a control
+        loop goes to its relaxed problem at once). ``max_iterations``: this solve's limit
+        (None: the backend's).
         """
         start = time.perf_counter()
         try:
@@ -617,13 +622,17 @@ class KnotIpmBackend(QpBackend):
             # the rest of the solve (user time twice the wall time) and wakes again each time
             with _blas_threads().limit(limits=1, user_api="blas"):
                 x, status, iterations = interior_point(
-                    structure, self.tolerance, self.gap_tolerance, self.max_iterations,
+                    structure, self.tolerance, self.gap_tolerance,
+                    self.max_iterations if max_iterations is None else max_iterations,
                     self.verbose,
                 )
             if status == "solved":
                 return QpSolution(x, "solved", "knot-ipm: solved", iterations,
                                   time.perf_counter() - start, self.name)
             reason = f"knot-ipm: {status} after {iterations} iterations"
+            if not fallback:
+                return QpSolution(None, status, reason, iterations,
+                                  time.perf_counter() - start, self.name)
         other = PiqpBackend(
             tolerance=self.tolerance, max_iterations=500, verbose=self.verbose
         ).solve(problem, initial_guess)
