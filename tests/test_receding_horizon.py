@@ -172,7 +172,7 @@ def test_bad_construction_raises_invalid_input(nominal):
     with pytest.raises(InvalidInputError, match="horizon"):
         RecedingHorizonPlanner(planner, plan, horizon=0.0)
     with pytest.raises(InvalidInputError, match="terminal"):
-        RecedingHorizonPlanner(planner, plan, terminal="capture")
+        RecedingHorizonPlanner(planner, plan, terminal="cube")
     with pytest.raises(InvalidInputError, match="CwcPlanner"):
         RecedingHorizonPlanner("planner", plan)
     with pytest.raises(InvalidInputError, match="CentroidalPlan"):
@@ -214,3 +214,25 @@ def test_bench_rows(nominal):
     assert rows[0]["structure_reused"] and not rows[1]["structure_reused"]
     assert rows[2]["structure_reused"] and rows[2]["n_constraints"] < rows[0]["n_constraints"]
     assert "replan-1.6s-cold" in format_table({"machine": machine_info(), "rows": rows})
+
+
+def test_capture_point_terminal_set(nominal):
+    from wholebody_cwc.planning.receding import CAPTURE_MARGIN
+
+    planner, plan = nominal
+    replanner = RecedingHorizonPlanner(planner, plan, terminal="capture")
+    t = 1.9
+    i0, i1 = replanner.knots(t)
+    com, velocity, momentum = _state(plan, i0)
+    result = replanner.replan(t, com + [0.0, 0.02, 0.0], velocity + [0.3, 0.2, 0.0], momentum)
+    assert result.status == "solved"
+    assert_plan_consistent(result.plan)
+    last = result.plan
+    omega = np.sqrt(9.81 / planner.nominal_com_height)
+    xi = last.r[-1, :2] + last.rd[-1, :2] / omega
+    phase = planner.schedule.phases[planner.schedule.phase_of_knot[i1]]
+    points = np.vstack([c.points for c in phase.contacts])[:, :2]
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    assert np.all(xi >= lo + CAPTURE_MARGIN - 1e-6) and np.all(xi <= hi - CAPTURE_MARGIN + 1e-6)
+    second = replanner.replan(t, com, velocity, momentum)
+    assert second.structure_reused and replanner.builds == 1

@@ -57,7 +57,10 @@ from .weights import CwcWeights
 #: Default horizon [s] (issue 19: the next 1.6 s, ≈ 65 knots at 25 ms).
 DEFAULT_HORIZON = 1.6
 #: Terminal conditions of the horizon problem.
-TERMINALS = ("nominal",)
+TERMINALS = ("nominal", "capture")
+#: Margin [m] by which the capture point must lie inside the terminal support polygon
+#: (``terminal="capture"``).
+CAPTURE_MARGIN = 0.02
 #: Momentum bounds of the horizon problem (:class:`RecedingHorizonPlanner`).
 MOMENTUM_BOUNDS = ("nominal", "bounding-box")
 #: Statuses of a :class:`ReplanResult`.
@@ -128,7 +131,13 @@ class RecedingHorizonPlanner:
             e.g. from :func:`~wholebody_cwc.momentum_consistent_plan`) are kept.
         horizon: Horizon length [s] (> 0; default 1.6 s).
         solver: QP backend name or instance (None: :data:`DEFAULT_SOLVER`, ``knot-ipm``).
-        terminal: Terminal condition, ``"nominal"`` (the nominal's state at the horizon's end).
+        terminal: Terminal condition: ``"nominal"`` (the nominal's state at the horizon's end)
+            or ``"capture"``, a capture-point style terminal set: at the horizon's end knot
+            the CoM, its velocity and k_O are free, and the instantaneous capture point
+            ``ξ = r_xy + ṙ_xy / ω`` (``ω = sqrt(|g| / h)``, h the nominal CoM height above the
+            soles; the linear inverted pendulum's divergent component) must lie in the support
+            polygon of that knot's stance soles, :data:`CAPTURE_MARGIN` inside its edges (one
+            row an edge, at the last knot: the structure stays knot-banded).
         weights: Objective weights of the re-plans (None: the nominal plan's).
         momentum_bound: ``"nominal"`` (the planner's bound, e.g. eq. 18 over the derived
             regions' pruned vertices: about 80 rows a knot, the nominal plan's QP exactly) or
@@ -302,6 +311,8 @@ class RecedingHorizonPlanner:
             )
             if problem.robust:  # ε_min capped at the nominal's (module docstring)
                 problem.x_ub[problem.index(problem._z)] = self._worst
+            if self.terminal == "capture":
+                self._capture_rows(problem)
             window.problems[relax] = problem
             self.builds += 1
         else:
@@ -311,6 +322,34 @@ class RecedingHorizonPlanner:
         problem.set_margin_floor(self.planner.margin_lower_bound)
         self._terminal_cost(problem, window, weights)
         return problem, reused
+
+    def _capture_rows(self, problem: CwcProblem) -> None:
+        """``terminal="capture"``: ``a.(r_xy + ṙ_xy / ω) <= b - margin`` at the last knot.
+
+        One row an edge of the support polygon (the convex hull of the last knot's stance sole
+        points, horizontal); appended to G (data of the structure, built once a start knot).
+        """
+        from scipy.spatial import ConvexHull
+
+        last = problem.n_knots - 1
+        phase = problem.schedule.phases[int(problem.schedule.phase_of_knot[last])]
+        points = np.vstack([contact.points for contact in phase.contacts])[:, :2]
+        hull = ConvexHull(points)
+        normals, offsets = hull.equations[:, :2], -hull.equations[:, 2]  # n.x <= offset
+        scale = np.linalg.norm(normals, axis=1)
+        normals, offsets = normals / scale[:, None], offsets / scale - CAPTURE_MARGIN
+        height = self._height if self._height is not None else float(
+            self.nominal.r[0, 2] - self.planner.schedule.phases[0].support_center[2])
+        omega = np.sqrt(np.linalg.norm(self.planner.gravity) / height)
+        r = problem.index(0, [last])[0] + np.arange(2)  # R = 0
+        rd = problem.index(3, [last])[0] + np.arange(2)  # RD = 3
+        rows = np.repeat(np.arange(len(offsets)), 4)
+        cols = np.tile(np.concatenate([r, rd]), len(offsets))
+        vals = np.hstack([normals, normals / omega]).ravel()
+        extra = sp.csr_matrix((vals, (rows, cols)), (len(offsets), problem.n_variables))
+        problem.G = sp.vstack([problem.G, extra], format="csr")
+        problem.h = np.concatenate([problem.h, offsets])
+        problem.row_counts["capture_point"] = len(offsets)
 
     def _terminal_cost(self, problem: CwcProblem, window: _Window, weights: CwcWeights) -> None:
         """The robust objective's difference terms across the horizon's end (module docstring).
@@ -360,15 +399,16 @@ class RecedingHorizonPlanner:
         """
         nominal = self.nominal
         k_O = momentum + nominal.mass * np.cross(com, com_velocity)
+        capture = self.terminal == "capture"  # the end state free, in the capture set
         return BoundaryConditions(
             initial_com=com,
             initial_com_velocity=com_velocity,
             initial_com_acceleration=nominal.rdd[i0],
             initial_k_O=k_O,
             initial_k_O_dot=nominal.k_O_dot[i0],
-            final_com=nominal.r[i1],
-            final_com_velocity=nominal.rd[i1],
-            final_k_O=nominal.k_O[i1],
+            final_com=None if capture else nominal.r[i1],
+            final_com_velocity=None if capture else nominal.rd[i1],
+            final_k_O=None if capture else nominal.k_O[i1],
         )
 
     def replan(self, t: float, com, com_velocity, momentum=(0.0, 0.0, 0.0)) -> ReplanResult:
