@@ -18,7 +18,10 @@ answer a push. :class:`RecedingHorizonPlanner` re-plans the same convex program 
   nominal's) are added as a terminal cost, and its worst-margin term ``-c_min N ε_min`` is taken
   with the walk's N (the weight is scaled by N / N_h) and ε_min capped at the nominal's smallest
   margin: by the principle of optimality the nominal plan restricted to the horizon is then the
-  horizon problem's optimum (tests/test_receding_horizon.py checks it to solver tolerance).
+  horizon problem's optimum (tests/test_receding_horizon.py checks it to solver tolerance);
+* or ``terminal="capture"``: a capture-point terminal set, the end state free but its
+  instantaneous capture point ``r_xy + ṙ_xy / ω`` inside the terminal support polygon (measured
+  against ``"nominal"`` in docs/replanning.md: the same largest pushes are solved).
 
 **Structure reuse.** One :class:`CwcProblem` is built per start knot, lazily, the first time
 that knot starts a re-plan; later re-plans from that knot only :meth:`CwcProblem.update` its
