@@ -30,8 +30,9 @@ def seek_script(
     only once all are handled (so that it starts at 0 s with the meshes in place, and no static
     transform overrides it); then it is seeked to ``?t=`` seconds and paused, or played. It holds
     the page's ``load`` event (an open, never closed ``document.open()`` in a hidden iframe)
-    until the scene has been rendered for a few frames, or 30 s at most. ``camera_target``
-    (three.js y-up coordinates) becomes the orbit center. ``legend`` lines ``(0xRRGGBB or None,
+    until the scene has been rendered for a few frames, or 120 s at most (two robots' meshes
+    load slowly on a busy machine). ``camera_target`` (three.js y-up coordinates) becomes the
+    orbit center. ``legend`` lines ``(0xRRGGBB or None,
     text)`` are shown in the lower left corner.
 
     Just before the load event is released (after the seek, before the last frames are drawn)
@@ -58,7 +59,7 @@ def seek_script(
     document.documentElement.setAttribute("data-wbc-status", status);
     holdDoc.close();
   }
-  setTimeout(function () { release("timeout"); }, 30000);
+  setTimeout(function () { release("timeout"); }, 120000);
   function afterFrames(n, callback) {
     if (n <= 0) { callback(); return; }
     requestAnimationFrame(function () { afterFrames(n - 1, callback); });
