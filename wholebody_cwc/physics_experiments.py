@@ -58,6 +58,9 @@ TOUCHDOWN_DELAY = 0.05
 PUSH_SLIP_LIMIT = 0.02
 #: A slip run fails when a step slides more than this [m] (issue 18's bar) or the robot falls.
 SLIP_LIMIT = 0.005
+#: A slip run stops once a stance has slid this far [m] (a sliding robot's controller QPs are
+#: the costliest; `stopped_on_slip` in the row).
+SLIP_STOP = 0.1
 KINDS = ("slip", "push")
 
 
@@ -199,7 +202,7 @@ def slip_task(folder: str, mu: float, robot: str, terrain: str, planner: str) ->
 
     humanoid, plan, motion, boxes, dynamics = _load_case(folder)
     mu_plan = _plan_mu(plan)
-    settings = SimulationSettings(friction_scale=mu / mu_plan)
+    settings = SimulationSettings(friction_scale=mu / mu_plan, stop_slip=SLIP_STOP)
     result = simulate(humanoid, plan, motion, boxes, dynamics, settings,
                       sim_model=_sim_model(folder, settings.friction_scale))
     slips = simulation_slips(humanoid, result)
@@ -207,10 +210,12 @@ def slip_task(folder: str, mu: float, robot: str, terrain: str, planner: str) ->
     metrics = result.metrics
     return {**_case_fields(robot, terrain, planner), "mu": float(mu), "mu_plan": mu_plan,
             "fell": result.fell, "fall_time_s": metrics.get("fall_time_s"),
+            "stopped_on_slip": bool(metrics.get("stopped_on_slip")),
             "max_slip_m": max_slip,
             "peak_friction_ratio": float(metrics["friction_ratio_max"]),
             "com_deviation_max_m": float(metrics["com_deviation_max_m"]),
-            "failed": bool(result.fell or max_slip > SLIP_LIMIT), "slips": slips}
+            "failed": bool(result.fell or metrics.get("stopped_on_slip")
+                           or max_slip > SLIP_LIMIT), "slips": slips}
 
 
 def push_times(plan) -> dict:
@@ -232,8 +237,9 @@ def push_times(plan) -> dict:
 def push_outcome(humanoid, motion, result) -> dict:
     """Whether a pushed walk survived: ``{survived, fell, max_slip_m, final_sole_error_m}``.
 
-    Survived: no fall, the simulation reached the motion's end, every stance slipped at most
-    :data:`PUSH_SLIP_LIMIT` and both soles end within it of the motion's last soles.
+    Survived: no fall, the simulation reached the motion's end (it stops as soon as a stance
+    slides more than :data:`PUSH_SLIP_LIMIT`: ``SimulationSettings.stop_slip``), every stance
+    slipped at most that and both soles end within it of the motion's last soles.
     """
     from .sim.slip import simulation_slips, sole_positions
 
@@ -243,7 +249,8 @@ def push_outcome(humanoid, motion, result) -> dict:
     planned = sole_positions(humanoid, motion.q[-1:])
     error = max(float(np.linalg.norm(final[f][0] - planned[f][0])) for f in final)
     finished = float(result.t[-1]) >= float(motion.t[-1]) - 0.02
-    survived = (not result.fell and finished and max_slip <= PUSH_SLIP_LIMIT
+    survived = (not result.fell and not result.metrics.get("stopped_on_slip") and finished
+                and max_slip <= PUSH_SLIP_LIMIT
                 and error <= PUSH_SLIP_LIMIT)
     return {"survived": bool(survived), "fell": result.fell, "max_slip_m": max_slip,
             "final_sole_error_m": error}
@@ -287,7 +294,8 @@ def simulate_push(folder: str, phase: str, impulse) -> dict:
 
     humanoid, plan, motion, boxes, dynamics = _load_case(folder)
     time = push_times(plan)[phase]
-    settings = SimulationSettings(pushes=(Push(time, tuple(float(x) for x in impulse)),))
+    settings = SimulationSettings(pushes=(Push(time, tuple(float(x) for x in impulse)),),
+                                  stop_slip=PUSH_SLIP_LIMIT)
     result = simulate(humanoid, plan, motion, boxes, dynamics, settings,
                       sim_model=_sim_model(folder, settings.friction_scale))
     return {**push_outcome(humanoid, motion, result), "push_time_s": time}

@@ -119,6 +119,10 @@ class SimulationSettings:
             planned lift-off [s].
         settle_time: Time the robot stands at the motion's first sample before the clock
             starts (the soles sink into MuJoCo's soft contact, ~1 mm) [s].
+        stop_slip: Stop the simulation as soon as a stance sole has slid farther than this
+            (None: never) [m]; ``metrics["stopped_on_slip"]`` then says so. An experiment whose
+            verdict is already "failed" at that slip (a push survived only with slip <= 2 cm)
+            need not simulate a robot sliding about, whose controller QPs are the costliest.
     """
 
     dt: float = DEFAULT_DT
@@ -140,6 +144,7 @@ class SimulationSettings:
     swing_clearance: float = 0.02
     step_clearance: float = 0.4
     step_swing_peak: float = 0.65
+    stop_slip: float | None = None
 
     def __post_init__(self) -> None:
         """Validate every field (units in the class docstring).
@@ -170,6 +175,10 @@ class SimulationSettings:
         for name in ("early_contact_fraction", "contact_threshold"):
             object.__setattr__(self, name, check_number(
                 owner, name, getattr(self, name), "(a fraction)", maximum=1.0))
+        if self.stop_slip is not None:
+            object.__setattr__(self, "stop_slip", check_number(
+                owner, "stop_slip", self.stop_slip, "[m]", strict=True,
+                fix="Pass None to never stop on slip."))
         if self.duration is not None:
             object.__setattr__(self, "duration", check_number(
                 owner, "duration", self.duration, "[s]", strict=True,
@@ -241,7 +250,8 @@ class SimulationResult:
     def success(self) -> bool:
         """No fall, stance slip <= 5 mm, CoM within 3 cm of the plan, torques within limits."""
         m = self.metrics
-        return (not m["fell"] and m["stance_slip_max_m"] <= SLIP_BAR
+        return (not m["fell"] and not m.get("stopped_on_slip")
+                and m["stance_slip_max_m"] <= SLIP_BAR
                 and m["com_deviation_max_m"] <= COM_BAR and m["torque_ratio_max"] <= 1.0 + 1e-9)
 
     def verdict(self) -> str:
@@ -416,6 +426,7 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
     torque_ratio = friction_ratio = 0.0
     friction_time = torque_time = torque_joint = None
     fell, fall_time = False, None
+    stopped_on_slip = False
     statuses: dict[str, int] = {}
     iterations = 0
     tau = np.zeros(humanoid.nv - 6)
@@ -494,7 +505,10 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
                         friction_ratio, friction_time = ratio, t
             if com[2] < ref.com[2] - settings.fall_drop or deviation > settings.fall_distance:
                 fell, fall_time = True, t
-        if record or (fell and step >= 0):
+            if settings.stop_slip is not None and any(
+                    state.active and state.slip > settings.stop_slip for state in feet):
+                stopped_on_slip = True
+        if record or ((fell or stopped_on_slip) and step >= 0):
             records["t"].append(t)
             records["q"].append(q)
             records["v"].append(v)
@@ -503,7 +517,7 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
             records["foot_active"].append([s.active for s in feet])
             records["foot_touching"].append(list(touching))
             records["com"].append(controller.com.copy())
-        if fell or step == n_steps:
+        if fell or stopped_on_slip or step == n_steps:
             break
         if step < 0:
             com_dev = base_dev = friction_ratio = 0.0
@@ -538,6 +552,7 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
     metrics = {
         "fell": fell,
         "fall_time_s": fall_time,
+        "stopped_on_slip": stopped_on_slip,
         "simulated_s": simulated,
         "duration_s": duration,
         "com_deviation_max_m": com_dev,
