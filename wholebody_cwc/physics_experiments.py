@@ -39,6 +39,7 @@ import numpy as np
 
 from .exceptions import InvalidInputError
 from .fileio import atomic_write, dumps_json, verify_manifest
+from .sim.pushes import largest_survived
 from .sweep import SweepTask, connect, run_sweep
 
 #: Planner variants: name -> (``run_walk`` planner, CoM region, objective).
@@ -254,34 +255,6 @@ def push_outcome(humanoid, motion, result) -> dict:
                 and error <= PUSH_SLIP_LIMIT)
     return {"survived": bool(survived), "fell": result.fell, "max_slip_m": max_slip,
             "final_sole_error_m": error}
-
-
-def largest_survived(test, high: float, tolerance: float, limit: float = 1e3):
-    """Bisection of the largest magnitude ``m`` with ``test(m)`` true [N s].
-
-    ``test(0)`` is assumed true; ``high`` is doubled while ``test`` holds (up to ``limit``).
-
-    Returns:
-        ``(largest survived magnitude, [(magnitude, survived), ...] tried)``.
-    """
-    tried, low = [], 0.0
-
-    def check(magnitude):
-        ok = bool(test(magnitude))
-        tried.append((float(magnitude), ok))
-        return ok
-
-    while check(high):
-        low, high = high, 2.0 * high
-        if high > limit:
-            return low, tried
-    while high - low > tolerance:
-        middle = 0.5 * (low + high)
-        if check(middle):
-            low = middle
-        else:
-            high = middle
-    return low, tried
 
 
 def simulate_push(folder: str, phase: str, impulse) -> dict:

@@ -63,22 +63,38 @@ def largest_impulse(robot, plan, motion, boxes, direction, time: float, high: fl
     """
     direction = np.asarray(direction, float)
     direction = direction / np.linalg.norm(direction)
-    tried = []
-    low = 0.0
 
     def test(magnitude):
         ok, _ = survives(robot, plan, motion, boxes, magnitude * direction, time,
                          settings=settings, dynamics=dynamics, sim_model=sim_model)
-        tried.append((float(magnitude), bool(ok)))
         return ok
 
-    while test(high):
+    return largest_survived(test, high, tolerance, limit=1e4)
+
+
+def largest_survived(test, high: float, tolerance: float, limit: float = 1e3):
+    """Bisection of the largest magnitude ``m`` with ``test(m)`` true [N s].
+
+    ``test(0)`` is assumed true; ``high`` is doubled while ``test`` holds (up to ``limit``),
+    then the bracket is halved until it is ``tolerance`` wide.
+
+    Returns:
+        ``(largest survived magnitude, [(magnitude, survived), ...] tried)``.
+    """
+    tried, low = [], 0.0
+
+    def check(magnitude):
+        ok = bool(test(magnitude))
+        tried.append((float(magnitude), ok))
+        return ok
+
+    while check(high):
         low, high = high, 2.0 * high
-        if high > 1e4:
+        if high > limit:
             return low, tried
     while high - low > tolerance:
         middle = 0.5 * (low + high)
-        if test(middle):
+        if check(middle):
             low = middle
         else:
             high = middle
