@@ -138,10 +138,15 @@ def read_record(path) -> dict | None:
     return record
 
 
-def _finished(record: dict | None, task: SweepTask) -> bool:
-    return (record is not None and record.get("status") == "ok"
-            and record.get("function") == task.function
-            and record.get("params") == json.loads(json.dumps(task.params)))
+def _done(record: dict | None, task: SweepTask, retry_failed: bool) -> bool:
+    """Whether ``record`` settles ``task`` (no need to run it again).
+
+    Same function and parameters, and ``ok`` (or an error, when errors are not retried).
+    """
+    if (record is None or record.get("function") != task.function
+            or record.get("params") != json.loads(json.dumps(task.params))):
+        return False
+    return record.get("status") == "ok" or not retry_failed
 
 
 def _rows(value) -> list[dict]:
@@ -270,9 +275,7 @@ def run_sweep(tasks: Sequence[SweepTask], out, *, workers: int | None = None,
     todo = []
     for task in tasks:
         record = read_record(task_file(out, task.key))
-        if _finished(record, task) or (record is not None and not retry_failed
-                                       and record.get("status") == "error"
-                                       and record.get("params") == task.params):
+        if _done(record, task, retry_failed):
             records[task.key] = record
         else:
             todo.append(task)
