@@ -6,6 +6,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import walk_planner
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from wholebody_cwc import (
     ContactSurface,
@@ -16,7 +18,12 @@ from wholebody_cwc.geometry.spatial import rotation_about_axis
 from wholebody_cwc.planning.scenarios import flat_walk_footsteps
 from wholebody_cwc.wholebody.foot_schedule import foot_schedule
 from wholebody_cwc.wholebody.motion import NPZ_KEYS, WholeBodyMotion
-from wholebody_cwc.wholebody.tracker import SwingParameters, TrackingWeights, track_plan
+from wholebody_cwc.wholebody.tracker import (
+    SwingParameters,
+    TrackingWeights,
+    swing_orientation_weight,
+    track_plan,
+)
 
 CLEARANCE = 0.05
 
@@ -253,3 +260,22 @@ def test_unreachable_com_raises_planning_error_naming_the_time(cases):
     # interval after it, knot + 1 (the one time convention of CentroidalPlan.at)
     assert info.value.knot == knot + 1
     assert info.value.phase == plan.phase[knot + 1]
+
+
+@settings(max_examples=200, deadline=None)
+@given(u=st.floats(0.0, 1.0), full=st.floats(1.0, 1e6), fraction=st.floats(0.0, 1.0))
+def test_swing_orientation_weight_is_full_at_the_ends_and_mid_in_between(u, full, fraction):
+    mid = fraction * full
+    weight = swing_orientation_weight(u, full, mid)
+    assert mid - 1e-9 * full <= weight <= full * (1 + 1e-12)
+    assert weight == pytest.approx(swing_orientation_weight(1.0 - u, full, mid), rel=1e-9)
+    assert weight == pytest.approx(mid + (full - mid) * np.cos(np.pi * u) ** 16, rel=1e-9,
+                                   abs=1e-9 * full)
+    if 1 / 6 <= u <= 5 / 6:
+        assert weight - mid <= 0.1 * (full - mid) + 1e-9 * full
+    later = min(0.5, u + 0.01)
+    if u < 0.5:  # falls from full at lift-off to mid at mid-swing
+        assert swing_orientation_weight(later, full, mid) <= weight + 1e-9 * full
+    assert swing_orientation_weight(0.0, full, mid) == full
+    assert swing_orientation_weight(float("nan"), full, mid) == full
+    assert swing_orientation_weight(0.5, full, mid) == pytest.approx(mid, abs=1e-9 * full)

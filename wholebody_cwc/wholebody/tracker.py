@@ -77,7 +77,14 @@ class TrackingWeights:
             so the momentum error counts as an equivalent whole-body rate and one default suits
             robots of any size. Ignored when tracking with ``momentum=False``.
         swing_foot: Swing sole on its trajectory, position [1/(m/s)²] and orientation
-            [1/(rad/s)²] (full error correction at every step).
+            [1/(rad/s)²] (full error correction at every step); the orientation's weight at
+            lift-off and touch-down.
+        swing_orientation_mid: The swing sole's orientation weight at mid-swing
+            [1/(rad/s)²]; it follows ``w_mid + (swing_foot - w_mid) cos²(π u)`` over the
+            normalized swing time u, so the sole leaves and lands in its foothold's
+            orientation but the ankle is not held to the slerped orientation in between
+            (on Talos's tilted course, holding it drove the swing ankle pitch into its limit
+            at mid-swing and the whole body, arms at their velocity limits, made up for it).
         regularization: All velocities toward zero [1/(rad/s)²] (keeps the QP well posed).
         posture_time_constant: τ of the posture and trunk pulls [s] (> 0).
     """
@@ -87,6 +94,7 @@ class TrackingWeights:
     trunk_orientation: float = 1000.0
     momentum: float = 5e5
     swing_foot: float = 1e5
+    swing_orientation_mid: float = 1e3
     regularization: float = 1e-3
     posture_time_constant: float = 0.3
 
@@ -154,6 +162,18 @@ def swing_trajectory(swing: Swing, times: np.ndarray, params: SwingParameters):
     delta = pin.log3(r0.T @ swing.touch_down.rotation)
     rotations = np.array([r0 @ pin.exp3(si * delta) for si in s])
     return positions, rotations
+
+
+def swing_orientation_weight(u: float, full: float, mid: float) -> float:
+    """The swing sole's orientation weight at normalized swing time ``u`` [1/(rad/s)²].
+
+    ``mid + (full - mid) cos(π u)^16``: ``full`` at lift-off and touch-down (u = 0, 1), ``mid``
+    at mid-swing, and within a tenth of ``full - mid`` of ``mid`` for u in [1/6, 5/6]. ``u``
+    outside (0, 1) or NaN (in contact) gives ``full``.
+    """
+    if not np.isfinite(u) or u <= 0.0 or u >= 1.0:
+        return float(full)
+    return float(mid + (full - mid) * np.cos(np.pi * u) ** 16)
 
 
 def _yaw(rotation: np.ndarray) -> float:
@@ -317,6 +337,7 @@ class _Targets:
         self.contact = {}
         self.position = {}
         self.rotation = {}
+        self.swing_phase = {}  # normalized swing time u in (0, 1), NaN in contact
         for foot in FEET:
             contact = schedule.in_contact(foot, times)
             position = np.empty((m, 3))
@@ -333,6 +354,12 @@ class _Targets:
                     position[inside], rotation[inside] = swing_trajectory(
                         item, times[inside], swing
                     )
+            phase = np.full(m, np.nan)
+            for item in schedule.swings:
+                if item.foot == foot:
+                    inside = (times > item.start + 1e-9) & (times < item.end - 1e-9)
+                    phase[inside] = (times[inside] - item.start) / (item.end - item.start)
+            self.swing_phase[foot] = phase
             self.contact[foot] = contact
             self.position[foot] = position
             self.rotation[foot] = rotation
@@ -568,10 +595,6 @@ def track_plan(
             if last_dt is None or abs(dt - last_dt) > 1e-12:
                 solver.dt = dt
                 configure(dt)
-                for foot in FEET:
-                    if not contact_state[foot]:
-                        weight = weights.swing_foot / dt**2
-                        feet[foot].configure(f"{foot}_sole", "soft", weight, weight)
                 last_dt = dt
             gain = min(1.0, dt / tau)
             q = robot.state.q
@@ -588,13 +611,15 @@ def track_plan(
             for foot in FEET:
                 feet[foot].T_world_frame = targets.transform[foot][j]
                 contact = bool(targets.contact[foot][j])
-                if contact != contact_state[foot]:
-                    if contact:
-                        feet[foot].configure(f"{foot}_sole", "hard", 1.0, 1.0)
-                    else:
-                        weight = weights.swing_foot / dt**2
-                        feet[foot].configure(f"{foot}_sole", "soft", weight, weight)
-                    contact_state[foot] = contact
+                if contact and not contact_state[foot]:
+                    feet[foot].configure(f"{foot}_sole", "hard", 1.0, 1.0)
+                elif not contact:
+                    orientation = swing_orientation_weight(
+                        targets.swing_phase[foot][j], weights.swing_foot,
+                        weights.swing_orientation_mid)
+                    feet[foot].configure(f"{foot}_sole", "soft", weights.swing_foot / dt**2,
+                                         orientation / dt**2)
+                contact_state[foot] = contact
             if momentum_task is not None:
                 momentum_task.L_world = targets.k_mid[j - 1]
             solver.solve(True)
