@@ -4,13 +4,16 @@ import numpy as np
 import pytest
 
 from wholebody_cwc.contact.terrain import Terrain
-from wholebody_cwc.exceptions import PlanningError
+from wholebody_cwc.exceptions import InvalidInputError, PlanningError
 from wholebody_cwc.planning.planner import CwcPlanner
 from wholebody_cwc.planning.problem import BoundaryConditions
 from wholebody_cwc.planning.zmp_baseline import support_heights
 from wholebody_cwc.robot.humanoid import Humanoid
 from wholebody_cwc.walk import (
+    LEVEL_FRICTION_EDGES,
+    TILTED_FRICTION_EDGES,
     ankle_roll_limit_deg,
+    default_friction_edges,
     make_terrain,
     run_walk,
     tilted_course_size,
@@ -64,6 +67,23 @@ def test_g1_walks_its_tilted_course():
     assert report.stance_angle_error_max <= 0.5
     assert report.joint_limit_violation_count == 0
     assert not np.any(result.evaluation.friction_violation)
+    # tilted soles: the 8-edge pyramid (default_friction_edges), whose plan the whole body can
+    # follow within its torque limits and inside the plan's cones at every sample (measured
+    # 0.93x and a margin of 2.6; with 4 edges 2.96x at the shoulder and -3.9)
+    assert result.plan.extra["friction_pyramid"]["n_edges"] == TILTED_FRICTION_EDGES
+    dynamics = result.dynamics
+    assert dynamics.worst_torque["ratio"] <= 1.0, dynamics.worst_torque
+    assert dynamics.margin_min > 0.0, dynamics.summary_line()
+
+
+def test_default_friction_edges_follow_the_soles():
+    talos = Humanoid.from_name("talos")
+    assert default_friction_edges(walk_schedule("flat", talos, 2)[3]) == LEVEL_FRICTION_EDGES == 4
+    assert default_friction_edges(walk_schedule("stairs", talos)[3]) == LEVEL_FRICTION_EDGES
+    assert default_friction_edges(walk_schedule("tilted", talos)[3]) == TILTED_FRICTION_EDGES == 8
+    for bad in (2, 4.0, True, "8"):
+        with pytest.raises(InvalidInputError, match="friction_edges"):
+            run_walk(talos, "flat", steps=2, out=None, progress=False, friction_edges=bad)
 
 
 def test_zmp_height_follows_the_lower_stance_sole():

@@ -49,6 +49,12 @@ def _passes(text: str) -> int:
     return _whole_number(text, 0, "{value} is negative; expected a number of passes >= 0")
 
 
+def _friction_edges(text: str) -> int:
+    return _whole_number(
+        text, 3, "{value} edges: a friction pyramid needs at least 3 (e.g. 4 or 8)"
+    )
+
+
 def _seed(text: str) -> int:
     return _whole_number(text, 0, "{value} is negative; a seed is a whole number >= 0")
 
@@ -174,6 +180,7 @@ def _walk(args) -> int:
         command=["wholebody-cwc", *args.argv],
         momentum_passes=args.momentum_passes,
         simulate=not args.no_sim,
+        friction_edges=args.friction_edges,
     )
     print(result.summary())
     if args.live:
@@ -417,6 +424,15 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         help="CWC re-plans about the angular momentum the body makes by itself, so the tracked "
         "motion keeps the plan's momentum and margin (0: the plain plan; default 1)",
+    )
+    walk.add_argument(
+        "--friction-edges",
+        type=_friction_edges,
+        default=None,
+        metavar="N",
+        help="edges of each contact point's linearized friction cone (default: 4, the paper's "
+        "square pyramid with mu/sqrt(2) along the sole's axes, where every sole is level; 8, "
+        "0.92 mu in every direction, on a course with a tilted sole)",
     )
     walk.add_argument(
         "--no-sim", action="store_true",

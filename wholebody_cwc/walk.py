@@ -276,6 +276,30 @@ def builtin_course_tilts(robot: Humanoid) -> list[tuple[str, np.ndarray]]:
     return out
 
 
+#: Friction-pyramid edges of a walk whose soles are all level: the paper's square pyramid.
+LEVEL_FRICTION_EDGES = 4
+#: Friction-pyramid edges of a walk with a tilted sole (the tangential load of a tilted stance
+#: is where the square pyramid's ``mu/√2`` costs margin; docs/whole_body.md).
+TILTED_FRICTION_EDGES = 8
+
+
+def default_friction_edges(schedule: ContactSchedule) -> int:
+    """The walk's default friction-pyramid edges for ``schedule``.
+
+    :data:`TILTED_FRICTION_EDGES` (8) if any stance sole's normal is off the vertical (a stance
+    on a tilted face needs tangential force to hold the robot against gravity: on a 15 deg face
+    with mu = 0.4 the 4-edge pyramid's ``mu/√2 = 0.283`` leaves 0.015 of the normal force
+    against ``tan 15° = 0.268``, and Talos's plan kept a margin of 7.6 where 8 edges give
+    17.8), else :data:`LEVEL_FRICTION_EDGES` (4, the paper's).
+    """
+    tilted = any(
+        float(contact.normal[2]) < 1.0 - 1e-9
+        for phase in schedule.phases
+        for contact in phase.contacts
+    )
+    return TILTED_FRICTION_EDGES if tilted else LEVEL_FRICTION_EDGES
+
+
 def walk_plan_weights(objective: str = "robust", momentum_passes: int = 1):
     """The walk's CWC weights: ``(first plan, momentum re-plans)`` (:class:`CwcWeights`).
 
@@ -310,6 +334,7 @@ def run_walk(
     momentum_passes: int = 1,
     simulate: bool = False,
     sim_settings=None,
+    friction_edges: int | None = None,
 ) -> WalkResult:
     """Plan and track a walk, and write its files.
 
@@ -334,6 +359,11 @@ def run_walk(
             JSON: terrain surfaces, footsteps, friction, per-step durations; docs/terrain.md)
             or a :class:`~wholebody_cwc.contact.course.Course`. ``terrain`` and ``steps`` are
             then not used (``steps`` must stay None).
+        friction_edges: Edges n_e of each contact point's linearized friction cone (Fig. 2;
+            the inner pyramid, >= 3): the CWC's generators and the margins of either planner.
+            None (default): :func:`default_friction_edges`, 4 (the paper's square pyramid,
+            ``mu/√2`` along the sole's axes) where every sole is level, 8 (``0.92 mu`` in every
+            direction, twice the generators) on a course with a tilted sole.
         momentum_passes: CWC re-plans about the momentum the body makes by itself
             (:func:`~wholebody_cwc.momentum_consistent_plan`; 0: the plain plan, whose k_G the
             whole body does not realize). With ``objective="robust"`` the walk's plans also
@@ -408,6 +438,14 @@ def run_walk(
     else:
         ground, left, right, schedule = walk_schedule(terrain, humanoid, steps)
     initial_com = humanoid.nominal_com_over(left, right)
+    if friction_edges is None:
+        friction_edges = default_friction_edges(schedule)
+    elif isinstance(friction_edges, bool) or not isinstance(friction_edges, (int, np.integer)) \
+            or friction_edges < 3:
+        raise InvalidInputError(
+            f"friction_edges = {friction_edges!r}; expected a whole number >= 3 (4: the paper's "
+            "square pyramid, 8 for tilted soles) or None (4 on level soles, 8 if one is tilted)."
+        )
     lap("loading")
 
     default_region = "derived"
@@ -422,6 +460,7 @@ def run_walk(
             nominal_com_height=humanoid.nominal_com_height,
             objective=objective,
             margin_lower_bound=margin_floor,
+            n_edges=friction_edges,
         )
         lap("cones")
         # the walk ends at rest, centred over the final stance at the nominal CoM height
@@ -446,6 +485,7 @@ def run_walk(
             humanoid.nominal_com_height,
             humanoid.name,
             initial_com=initial_com,
+            n_edges=friction_edges,
         )
     lap("solve")
     evaluation = evaluate_plan(plan)
