@@ -1,5 +1,7 @@
 """Humanoid models read from their URDF, checked against Pinocchio."""
 
+from dataclasses import replace
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -166,6 +168,11 @@ def test_bad_configuration_raises(talos):
             "length = -0.2\nwidth = 0.1\n",
             "must be > 0",
         ),
+        (
+            "name = 'x'\nurdf = 'robots/talos_data/robots/talos_reduced.urdf'\n"
+            "[posture.joints]\nknee = 0.3\n[posture.walking]\narm = 'up'\n",
+            "posture.walking.arm",
+        ),
     ],
 )
 def test_malformed_robot_file(tmp_path, text, message):
@@ -173,3 +180,26 @@ def test_malformed_robot_file(tmp_path, text, message):
     path.write_text(text)
     with pytest.raises(RobotFileError, match=message):
         parse_robot_file(path)
+
+
+@pytest.mark.parametrize("name", ["talos", "g1"])
+def test_walking_posture_changes_only_upper_body_joints(name):
+    robot = Humanoid.from_name(name)
+    walking = robot.description.walking_posture
+    assert walking, "both robots hold their arms off the body for walking"
+    model = robot.model
+    changed = {model.names[j] for j in range(2, model.njoints)
+               if robot.q_walking[model.joints[j].idx_q] != robot.q_nominal[model.joints[j].idx_q]}
+    assert changed == set(walking)
+    for foot in ("left", "right"):
+        nominal = robot.sole_pose(robot.q_nominal, foot)
+        assert robot.sole_pose(robot.q_walking, foot).isApprox(nominal)
+
+
+def test_walking_posture_that_moves_a_sole_or_leaves_the_limits_is_rejected(talos):
+    d = talos.description
+    for walking, message in (({"leg_left_4_joint": 0.5}, "moves the left sole"),
+                             ({"arm_left_2_joint": -1.0}, "outside its limits"),
+                             ({"arm_typo_joint": 0.1}, "not in")):
+        with pytest.raises(RobotFileError, match=message):
+            Humanoid(replace(d, walking_posture=walking))

@@ -74,6 +74,9 @@ class RobotDescription:
         package_dirs: Folders to resolve ``package://`` URIs.
         reference_posture: SRDF reference configuration name, or None.
         joint_posture: Joint angles [rad] of the nominal posture (others 0), used without SRDF.
+        walking_posture: Joint angles [rad] that replace the nominal posture's in the
+            whole-body tracker's posture targets (``[posture.walking]``: upper-body joints, e.g.
+            the arms held off the thighs); :attr:`Humanoid.q_walking`.
         left_sole_frame: Frame of the left sole (contact plane, x forward, z up).
         right_sole_frame: Frame of the right sole.
         sole_length: Sole rectangle size along the sole x axis [m].
@@ -90,6 +93,7 @@ class RobotDescription:
     package_dirs: tuple[Path, ...]
     reference_posture: str | None
     joint_posture: dict[str, float] = field(default_factory=dict)
+    walking_posture: dict[str, float] = field(default_factory=dict)
     left_sole_frame: str = "left_sole"
     right_sole_frame: str = "right_sole"
     sole_length: float = 0.2
@@ -176,9 +180,17 @@ def parse_robot_file(path: Path) -> RobotDescription:
         )
     if reference is not None and srdf_path is None:
         raise RobotFileError(f"{path}: posture.reference = {reference!r} needs an `srdf` file.")
-    for joint, angle in joints.items():
-        if not isinstance(angle, (int, float)) or isinstance(angle, bool):
-            raise RobotFileError(f"{path}: posture.joints.{joint} = {angle!r}; expected radians.")
+    walking = posture.get("walking", {})
+    if not isinstance(walking, dict):
+        raise RobotFileError(
+            f"{path}: posture.walking = {walking!r}; expected a table of joint = angle [rad]."
+        )
+    for table, items in (("joints", joints), ("walking", walking)):
+        for joint, angle in items.items():
+            if not isinstance(angle, (int, float)) or isinstance(angle, bool):
+                raise RobotFileError(
+                    f"{path}: posture.{table}.{joint} = {angle!r}; expected radians."
+                )
     soles = require(data, "soles", dict, "")
     length = float(require(soles, "length", (int, float), "soles."))
     width = float(require(soles, "width", (int, float), "soles."))
@@ -204,6 +216,7 @@ def parse_robot_file(path: Path) -> RobotDescription:
         package_dirs=(share,),
         reference_posture=reference,
         joint_posture={k: float(v) for k, v in joints.items()},
+        walking_posture={k: float(v) for k, v in walking.items()},
         left_sole_frame=require(soles, "left_frame", str, "soles."),
         right_sole_frame=require(soles, "right_frame", str, "soles."),
         sole_length=length,

@@ -28,6 +28,8 @@ class Humanoid:
         data: A Pinocchio data object for ``model``.
         mass: Total mass m [kg].
         q_nominal: Nominal configuration (nq,) with both soles flat on z = 0, centred on the origin.
+        q_walking: ``q_nominal`` with the description's ``[posture.walking]`` angles: the
+            whole-body tracker's posture targets (the arms off the thighs; the soles unmoved).
     """
 
     def __init__(self, description: RobotDescription):
@@ -48,6 +50,7 @@ class Humanoid:
         self.data = self.model.createData()
         self.mass = float(pin.computeTotalMass(self.model))
         self.q_nominal = self._nominal_configuration()
+        self.q_walking = self._walking_configuration()
 
     # ----------------------------------------------------------------- constructors
     @classmethod
@@ -322,6 +325,36 @@ class Humanoid:
         corners = np.vstack([self._corners_no_fk(foot) for foot in FEET])
         middle = np.array([corners[:, 0].mean(), corners[:, 1].mean(), corners[:, 2].mean()])
         q[:3] = -middle
+        return q
+
+    def _walking_configuration(self) -> np.ndarray:
+        """``q_nominal`` with the description's ``walking_posture`` angles (soles unmoved)."""
+        q = self.q_nominal.copy()
+        walking = self.description.walking_posture
+        if not walking:
+            return q
+        for joint, angle in walking.items():
+            if not self.model.existJointName(joint):
+                raise RobotFileError(
+                    f"posture.walking joint {joint!r} is not in {self.name!r}; joints: "
+                    f"{', '.join(self.model.names[1:])}."
+                )
+            index = self.model.joints[self.model.getJointId(joint)].idx_q
+            low, high = self.model.lowerPositionLimit[index], self.model.upperPositionLimit[index]
+            if not low <= angle <= high:
+                raise RobotFileError(
+                    f"posture.walking.{joint} = {angle} rad is outside its limits "
+                    f"[{low:.3f}, {high:.3f}] rad."
+                )
+            q[index] = angle
+        for foot in FEET:
+            moved = self.sole_pose(q, foot).translation - self.sole_pose(
+                self.q_nominal, foot).translation
+            if np.linalg.norm(moved) > 1e-9:
+                raise RobotFileError(
+                    f"posture.walking moves the {foot} sole by {np.linalg.norm(moved):.3g} m; "
+                    "it may only set joints that do not carry a sole (arms, torso, head)."
+                )
         return q
 
     def _corners_no_fk(self, foot: str) -> np.ndarray:

@@ -404,7 +404,7 @@ def _swing_errors(humanoid, targets: _Targets, q: np.ndarray) -> tuple[float, fl
 
 def _initial_configuration(humanoid, schedule: FootSchedule) -> np.ndarray:
     """Nominal posture moved rigidly (yaw + translation) onto the plan's initial stance."""
-    q = humanoid.q_nominal.copy()
+    q = humanoid.q_walking.copy()
     nominal = [humanoid.sole_pose(q, foot) for foot in FEET]
     initial = [schedule.footholds[foot][0] for foot in FEET]
     yaw_nominal = _mean_angle(
@@ -479,7 +479,7 @@ def track_plan(
     robot = load_placo_robot(humanoid)
     model = robot.model
     joint_names = list(model.names)[2:]
-    q_nominal = humanoid.q_nominal
+    q_nominal = humanoid.q_walking  # the nominal posture, arms as for walking
     arm_names = [name for name in joint_names if ARM_JOINT_PATTERN.search(name)]
     body_names = [name for name in joint_names if name not in arm_names]
 
