@@ -86,7 +86,11 @@ def test_the_linearized_bound_is_tight_and_first_order(walk, reference):
     np.testing.assert_array_equal(r_bar, plain.r)
     linear = plan.k_O - plan.mass * (np.cross(plain.r, plan.rd) + np.cross(plan.r, plain.rd)
                                      - np.cross(plain.r, plain.rd))
-    np.testing.assert_allclose(plan.s, np.abs(linear - reference).sum(axis=1), atol=1e-6)
+    bound = np.abs(linear - reference).sum(axis=1)
+    # s is an upper bound (primal feasibility, 1e-8) and tight at the optimum up to the
+    # interior point's stop (complementarity <= 1e-7 |objective|; measured 1.3e-6 of slack)
+    assert np.all(plan.s >= bound - 1e-7)
+    np.testing.assert_allclose(plan.s, bound, atol=1e-5)
     # the linearization error is exactly the second-order term m (r - r̄) × (ṙ - ṙ̄), so s
     # bounds the true deviation up to it (triangle inequality)
     error = plan.mass * np.cross(plan.r - plain.r, plan.rd - plain.rd)
