@@ -15,6 +15,7 @@ from wholebody_cwc import (
     Footstep,
     GaitTiming,
     GeometryError,
+    InvalidInputError,
     RobotFileError,
 )
 from wholebody_cwc.geometry.polytope import (
@@ -324,3 +325,39 @@ def test_too_steep_a_sole_is_named_before_planning(talos):
     schedule = ContactSchedule.from_footsteps(left, right, [Footstep("left", steep)], TIMING)
     with pytest.raises(GeometryError, match=r"phase 2 .*left sole on 'steep'.*ankle has no range"):
         derived_regions(schedule, talos)
+
+
+def test_com_height_floor_keeps_every_knot_above_the_mean_stance_sole(talos):
+    """Talos's stairs: 0.9 of the nominal height above the mean stance sole at every knot."""
+    from wholebody_cwc.walk import walk_plan_weights, walk_schedule
+
+    _, left, right, schedule = walk_schedule("stairs", talos)
+    height = talos.nominal_com_height
+    planner = CwcPlanner(schedule, talos.mass, talos.name, nominal_com_height=height,
+                         com_height_floor=0.9)
+    plan = planner.plan(BoundaryConditions(initial_com=talos.nominal_com_over(left, right)),
+                        weights=walk_plan_weights()[0])
+    assert not any("gait box alone" in note for note in planner.region_notes)
+    floors = np.array([np.mean([c.position[2] for c in schedule.phases[p].contacts])
+                       for p in plan.phase]) + 0.9 * height
+    assert np.all(plan.r[:, 2] >= floors - 1e-6)
+    assert plan.margin.min() > 0
+    # without the floor the same walk squats below it (0.88 of the nominal height, measured)
+    free = CwcPlanner(schedule, talos.mass, talos.name, nominal_com_height=height).plan(
+        BoundaryConditions(initial_com=talos.nominal_com_over(left, right)),
+        weights=walk_plan_weights()[0])
+    assert np.min(free.r[:, 2] - floors) < -1e-3
+
+
+def test_com_height_floor_rejects_what_it_cannot_apply(talos):
+    schedule = flat_schedule(talos)
+    height = talos.nominal_com_height
+    for bad in (0.0, -0.5, 1.5, True, "0.9"):
+        with pytest.raises(InvalidInputError, match="com_height_floor"):
+            CwcPlanner(schedule, talos.mass, talos.name, nominal_com_height=height,
+                       com_height_floor=bad)
+    with pytest.raises(InvalidInputError, match="com_height_floor"):
+        CwcPlanner(schedule, talos.mass, talos.name, com_height_floor=0.9)  # no height
+    with pytest.raises(InvalidInputError, match="derived regions"):
+        CwcPlanner(schedule, talos.mass, talos.name, regions="paper-box",
+                   nominal_com_height=height, com_height_floor=0.9)

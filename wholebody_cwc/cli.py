@@ -55,6 +55,18 @@ def _friction_edges(text: str) -> int:
     )
 
 
+def _fraction(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0.0 < value < 1.2:
+        raise argparse.ArgumentTypeError(
+            f"{value} is not a fraction of the nominal CoM height in (0, 1.2) (e.g. 0.9)"
+        )
+    return value
+
+
 def _seed(text: str) -> int:
     return _whole_number(text, 0, "{value} is negative; a seed is a whole number >= 0")
 
@@ -181,6 +193,7 @@ def _walk(args) -> int:
         momentum_passes=args.momentum_passes,
         simulate=not args.no_sim,
         friction_edges=args.friction_edges,
+        com_height_floor=args.com_height_floor,
     )
     print(result.summary())
     if args.live:
@@ -433,6 +446,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="edges of each contact point's linearized friction cone (default: 4, the paper's "
         "square pyramid with mu/sqrt(2) along the sole's axes, where every sole is level; 8, "
         "0.92 mu in every direction, on a course with a tilted sole)",
+    )
+    walk.add_argument(
+        "--com-height-floor",
+        type=_fraction,
+        default=None,
+        metavar="F",
+        help="keep the CWC plan's CoM at least F times the nominal CoM height above the mean "
+        "stance-sole height (e.g. 0.9: no deep squat on the stairs; default: the kinematics "
+        "alone)",
     )
     walk.add_argument(
         "--no-sim", action="store_true",

@@ -335,6 +335,7 @@ def run_walk(
     simulate: bool = False,
     sim_settings=None,
     friction_edges: int | None = None,
+    com_height_floor: float | None = None,
 ) -> WalkResult:
     """Plan and track a walk, and write its files.
 
@@ -364,6 +365,10 @@ def run_walk(
             None (default): :func:`default_friction_edges`, 4 (the paper's square pyramid,
             ``mu/√2`` along the sole's axes) where every sole is level, 8 (``0.92 mu`` in every
             direction, twice the generators) on a course with a tilted sole.
+        com_height_floor: The CWC plan's CoM at least this fraction of the nominal CoM height
+            above the mean stance-sole height (:class:`CwcPlanner`; e.g. 0.9 keeps Talos out of
+            a deep squat on the stairs for 4 % of the smallest margin). None: the kinematics
+            alone.
         momentum_passes: CWC re-plans about the momentum the body makes by itself
             (:func:`~wholebody_cwc.momentum_consistent_plan`; 0: the plain plan, whose k_G the
             whole body does not realize). With ``objective="robust"`` the walk's plans also
@@ -461,6 +466,7 @@ def run_walk(
             objective=objective,
             margin_lower_bound=margin_floor,
             n_edges=friction_edges,
+            com_height_floor=com_height_floor,
         )
         lap("cones")
         # the walk ends at rest, centred over the final stance at the nominal CoM height

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..contact.schedule import ContactSchedule
 from ..contact.wrench_cone import ContactWrenchCone, WrenchConeCache
-from ..exceptions import InvalidInputError, PlanningError, SolverError
+from ..exceptions import GeometryError, InvalidInputError, PlanningError, SolverError
 from ..geometry.spatial import GRAVITY
 from ..regions.ellipsoid import ComEllipsoid
 from ..regions.paper_box import paper_box_regions
@@ -205,6 +205,12 @@ class CwcPlanner:
         objective: ``"robust"`` (default: the smallest margin first, then the sum, with a
             centred, level, calm CoM where margins tie; :class:`CwcWeights`) or ``"paper"``
             (eq. 23 exactly, as in the paper's experiments).
+        com_height_floor: With a derived region: the CoM at least this fraction of
+            ``nominal_com_height`` above the mean height of each phase's stance soles (eq. 14's
+            polytope cut by ``r_z >= z̄ + f h``; :func:`derived_regions`' ``height_band``), to
+            keep the robot out of deep squats on steps (Talos's stairs: 0.88 → 0.90 of the
+            nominal height for 4 % of the smallest margin). None (default): the kinematics
+            alone.
     """
 
     def __init__(
@@ -223,9 +229,20 @@ class CwcPlanner:
         gravity: np.ndarray = GRAVITY,
         cache: WrenchConeCache | None = None,
         objective: str = "robust",
+        com_height_floor: float | None = None,
     ):
         """Compute the cones and regions of every phase (see the class docstring)."""
         start = time.perf_counter()
+        if com_height_floor is not None and (
+            isinstance(com_height_floor, bool) or not isinstance(com_height_floor, (int, float))
+            or not 0.0 < float(com_height_floor) < 1.2 or nominal_com_height is None
+        ):
+            raise InvalidInputError(
+                f"com_height_floor = {com_height_floor!r} (nominal_com_height = "
+                f"{nominal_com_height!r}); expected a fraction in (0, 1.2) of a given nominal CoM "
+                "height, e.g. 0.9, or None."
+            )
+        self.com_height_floor = None if com_height_floor is None else float(com_height_floor)
         if objective not in OBJECTIVES:
             raise InvalidInputError(
                 f"objective = {objective!r}; expected one of {', '.join(OBJECTIVES)} "
@@ -303,8 +320,18 @@ class CwcPlanner:
                 )
             if regions in ("derived", "derived-ellipsoid", "kinematic"):
                 regions = self._derived_regions(regions, nominal_com_height)
+            elif self.com_height_floor is not None:
+                raise InvalidInputError(
+                    f"com_height_floor = {self.com_height_floor} applies to the derived regions; "
+                    f"regions = {regions!r} has its own heights (drop one of the two)."
+                )
             else:
                 regions = named_regions(regions, schedule, robot, nominal_com_height)
+        elif self.com_height_floor is not None:
+            raise InvalidInputError(
+                f"com_height_floor = {self.com_height_floor} applies to the derived regions, not "
+                "to regions given as a list (cut them yourself, or drop com_height_floor)."
+            )
         self.regions = list(regions)
         if len(self.regions) != len(schedule.phases):
             raise InvalidInputError(
@@ -330,7 +357,18 @@ class CwcPlanner:
         """
         from ..regions.derived import derived_regions
 
-        kinematic = derived_regions(self.schedule, self.robot)
+        band = None
+        if self.com_height_floor is not None:
+            band = (self.com_height_floor * float(nominal_com_height), 10.0)
+        try:
+            kinematic = derived_regions(self.schedule, self.robot, height_band=band)
+        except GeometryError as error:
+            if band is None:
+                raise
+            raise GeometryError(
+                f"{error} With com_height_floor = {self.com_height_floor}: lower it (e.g. "
+                f"{max(0.05, round(self.com_height_floor - 0.05, 2))}) or drop it."
+            ) from error
         if name == "kinematic":
             return kinematic
         regions = []
@@ -348,9 +386,14 @@ class CwcPlanner:
                 c.normal[2] < 1 - 1e-9 for c in self.schedule.phases[index].contacts
             ):
                 alone = ContactSchedule.from_phases([self.schedule.phases[index]], 1.0)
-                (flat,) = derived_regions(alone, self.robot, tilted="flat")
-                (flat_box,) = gait_boxes(alone, nominal_com_height, [flat])
-                gated = _intersect(flat, flat_box)
+                try:
+                    (flat,) = derived_regions(alone, self.robot, tilted="flat",
+                                              height_band=band)
+                except GeometryError:  # the height floor empties it: the gait box below
+                    flat = None
+                if flat is not None:
+                    (flat_box,) = gait_boxes(alone, nominal_com_height, [flat])
+                    gated = _intersect(flat, flat_box)
                 if at_rest(index, gated):
                     self.region_notes.append(
                         f"phase {index}: flat soles' polytopes (the ones explored at the "
@@ -358,7 +401,10 @@ class CwcPlanner:
                     )
             if not at_rest(index, gated):
                 regions.append(plain[index])
-                self.region_notes.append(f"phase {index}: gait box alone")
+                self.region_notes.append(
+                    f"phase {index}: gait box alone"
+                    + (" (com_height_floor not applied)" if band is not None else "")
+                )
             else:
                 regions.append(gated)
         if name == "derived-ellipsoid":
