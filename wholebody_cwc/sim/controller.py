@@ -52,6 +52,7 @@ is switched on.
 
 from __future__ import annotations
 
+import copy
 import logging
 from dataclasses import dataclass
 
@@ -324,6 +325,7 @@ class ControllerQP:
         self.q_upper = np.asarray(self.model.upperPositionLimit[7:], float)
         self.gravity = np.asarray(self.model.gravity.linear, float).copy()
         self._qp = None
+        self._init_problem = None
         self.solves = 0
         self.cold_restarts = 0
         self.relaxed_limits = 0
@@ -474,6 +476,23 @@ class ControllerQP:
         """A new ProxQP dense solver, initialized and solved cold on ``problem``."""
         import proxsuite
 
+        qp = self._new_solver(problem)
+        qp.solve()
+        # from the next solve on: start from this step's primal and dual solution (asked for
+        # before the first solve, ProxQP 0.8 crashes)
+        qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        return qp
+
+    def _new_solver(self, problem: QPData):
+        """A new ProxQP dense solver initialized on ``problem``, not solved.
+
+        Its Ruiz scaling is computed here and kept by every later ``update``: the problem is
+        kept for :meth:`__deepcopy__`.
+        """
+        import proxsuite
+
+        self._init_problem = tuple(np.array(a, copy=True) for a in (
+            problem.H, problem.g, problem.A, problem.b, problem.C, problem.l, problem.u))
         qp = proxsuite.proxqp.dense.QP(self.n, self.n_eq, self.n_in)
         qp.settings.eps_abs = self.gains.eps_abs
         qp.settings.max_iter = int(self.gains.max_iterations)
@@ -483,12 +502,40 @@ class ControllerQP:
         # (force rows 1e3 times the acceleration rows): keep it for true certificates only
         qp.settings.eps_primal_inf = INFEASIBILITY_TOLERANCE
         qp.settings.eps_dual_inf = INFEASIBILITY_TOLERANCE
-        qp.init(problem.H, problem.g, problem.A, problem.b, problem.C, problem.l, problem.u)
-        qp.solve()
-        # from the next solve on: start from this step's primal and dual solution (asked for
-        # before the first solve, ProxQP 0.8 crashes)
-        qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        qp.init(*self._init_problem)
         return qp
+
+    def __deepcopy__(self, memo) -> ControllerQP:
+        """A copy that goes on exactly as this controller would (a simulation snapshot).
+
+        The robot, its Pinocchio model and the gains are shared (read-only); the buffers, the
+        Pinocchio data and the counters are copied. ProxQP's solver cannot be copied (a
+        ``copy.deepcopy`` of a ``proxqp.dense.QP`` has no workspace: its next ``update``
+        crashes): the copy's solver is a new one initialized on the problem of the original's
+        last initialization (the same Ruiz scaling, which ``update`` keeps) with the original's
+        results (primal and dual solution and proximal parameters: the warm start), so
+        its next solves give the same iterates, bit for bit (tests/test_sim_snapshot.py).
+        """
+        import pickle
+
+        import proxsuite
+
+        clone = object.__new__(ControllerQP)
+        memo[id(self)] = clone
+        memo.setdefault(id(self.humanoid), self.humanoid)
+        memo.setdefault(id(self.model), self.model)
+        memo.setdefault(id(self.gains), self.gains)
+        for name, value in self.__dict__.items():
+            if name != "_qp":
+                setattr(clone, name, copy.deepcopy(value, memo))
+        clone._qp = None
+        if self._qp is not None:
+            qp = clone._new_solver(QPData(*self._init_problem))
+            warm = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            qp.settings.initial_guess = warm
+            qp.results = pickle.loads(pickle.dumps(self._qp)).results
+            clone._qp = qp
+        return clone
 
     @property
     def status(self) -> str:

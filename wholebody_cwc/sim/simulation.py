@@ -26,9 +26,11 @@ factor (simulated time / wall time, controller included).
 
 from __future__ import annotations
 
+import copy
+import hashlib
 import math
 import time as _time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -123,6 +125,11 @@ class SimulationSettings:
             (None: never) [m]; ``metrics["stopped_on_slip"]`` then says so. An experiment whose
             verdict is already "failed" at that slip (a push survived only with slip <= 2 cm)
             need not simulate a robot sliding about, whose controller QPs are the costliest.
+        stop_com_deviation: Stop the simulation as soon as the CoM is farther than this from
+            the plan's CoM in the horizontal plane (None: never) [m];
+            ``metrics["stopped_on_deviation"]`` then says so. A robot pushed that far off its
+            plan does not come back to its footholds (docs/physics_experiments.md measures
+            it), and its controller QPs are the costliest.
     """
 
     dt: float = DEFAULT_DT
@@ -145,6 +152,7 @@ class SimulationSettings:
     step_clearance: float = 0.4
     step_swing_peak: float = 0.65
     stop_slip: float | None = None
+    stop_com_deviation: float | None = None
 
     def __post_init__(self) -> None:
         """Validate every field (units in the class docstring).
@@ -179,6 +187,10 @@ class SimulationSettings:
             object.__setattr__(self, "stop_slip", check_number(
                 owner, "stop_slip", self.stop_slip, "[m]", strict=True,
                 fix="Pass None to never stop on slip."))
+        if self.stop_com_deviation is not None:
+            object.__setattr__(self, "stop_com_deviation", check_number(
+                owner, "stop_com_deviation", self.stop_com_deviation, "[m]", strict=True,
+                fix="Pass None to never stop on the CoM's deviation."))
         if self.duration is not None:
             object.__setattr__(self, "duration", check_number(
                 owner, "duration", self.duration, "[s]", strict=True,
@@ -227,6 +239,7 @@ class SimulationResult:
         foot_touching: Whether each foot touches the ground (M, 2).
         com: Simulated CoM [m] (M, 3).
         metrics: The judgement (see :meth:`as_dict`).
+        snapshot: The state to resume from (``simulate(..., snapshot_at=T)``; else None).
     """
 
     robot: str
@@ -240,6 +253,7 @@ class SimulationResult:
     foot_touching: np.ndarray
     com: np.ndarray
     metrics: dict
+    snapshot: SimulationSnapshot | None = None
 
     @property
     def fell(self) -> bool:
@@ -251,6 +265,7 @@ class SimulationResult:
         """No fall, stance slip <= 5 mm, CoM within 3 cm of the plan, torques within limits."""
         m = self.metrics
         return (not m["fell"] and not m.get("stopped_on_slip")
+                and not m.get("stopped_on_deviation")
                 and m["stance_slip_max_m"] <= SLIP_BAR
                 and m["com_deviation_max_m"] <= COM_BAR and m["torque_ratio_max"] <= 1.0 + 1e-9)
 
@@ -287,6 +302,114 @@ class SimulationResult:
             atomic_write(json_path, dumps_json(self.as_dict()) + "\n")
 
 
+#: The loop's running numbers that a :class:`SimulationSnapshot` carries (names of locals of
+#: :func:`simulate`).
+_LOOP_SCALARS = ("com_dev", "com_dev_time", "com_dev_xy", "base_dev", "torque_ratio",
+                 "torque_time", "torque_joint", "friction_ratio", "friction_time", "iterations",
+                 "pushed", "elapsed_before")
+
+
+@dataclass
+class SimulationSnapshot:
+    """The whole state of a :func:`simulate` run at one step, to resume it from there.
+
+    ``simulate(..., snapshot_at=T)`` stops at the first step at or after ``T`` and returns
+    this in :attr:`SimulationResult.snapshot`; ``simulate(..., start=snapshot)`` runs on from
+    it, e.g. once per push of a bisection, all of them pushed after ``time``. It holds copies:
+    MuJoCo's ``MjData`` (``copy.copy``: ``mj_copyData``, its warm start included), the
+    controller (its ProxQP solver, whose warm start is its last primal and dual solution, and
+    its counters), the feet's contact states, the records so far and the running metrics.
+    Every :meth:`restore` gives new copies, so one snapshot starts many runs.
+
+    Attributes:
+        time: Simulated time of the step [s].
+        step: Index of the step (``t = t0 + step dt``).
+        settings: The run's :class:`SimulationSettings` (a resumed run may differ in its
+            ``pushes``, ``duration``, ``stop_slip`` and ``stop_com_deviation`` only).
+        fingerprint: Robot, motion and model the run simulated (checked on resume).
+    """
+
+    time: float
+    step: int
+    settings: SimulationSettings
+    fingerprint: tuple
+    sim_model: SimModel
+    reference: WalkReference
+    data: object
+    controller: ControllerQP
+    feet: list
+    records: dict
+    scalars: dict
+    statuses: dict
+    loop: dict
+
+    #: Settings a resumed run may change.
+    RESUMABLE = ("pushes", "duration", "stop_slip", "stop_com_deviation")
+
+    @classmethod
+    def capture(cls, time, step, settings, fingerprint, sim_model, reference, data, controller,
+                feet, records, scalars, statuses, loop) -> SimulationSnapshot:
+        """Copy the loop's state (see the class docstring)."""
+        snapshot = cls(time, step, settings, fingerprint, sim_model, reference, None, None, [],
+                       {}, dict(scalars), dict(statuses), {})
+        snapshot._store(data, controller, feet, records, loop)
+        return snapshot
+
+    def _store(self, data, controller, feet, records, loop) -> None:
+        self.data = copy.copy(data)
+        self.controller = _copy_controller(controller)
+        self.feet = [state.copy() for state in feet]
+        self.records = {key: list(values) for key, values in records.items()}
+        self.loop = {key: copy.copy(value) for key, value in loop.items()}
+
+    def restore(self) -> tuple:
+        """New copies ``(data, controller, feet, records, scalars, statuses, loop)``."""
+        return (copy.copy(self.data), _copy_controller(self.controller),
+                [state.copy() for state in self.feet],
+                {key: list(values) for key, values in self.records.items()},
+                dict(self.scalars), dict(self.statuses),
+                {key: copy.copy(value) for key, value in self.loop.items()})
+
+    def check(self, settings: SimulationSettings, fingerprint: tuple, sim_model) -> None:
+        """Refuse to resume a run with another robot, motion, model or settings.
+
+        Raises:
+            InvalidInputError: the message says what differs.
+        """
+        if fingerprint != self.fingerprint:
+            raise InvalidInputError(
+                "simulate(start=snapshot): the snapshot was taken of another robot or motion "
+                f"({self.fingerprint[:3]} against {fingerprint[:3]}); take it of this walk.")
+        if sim_model is not None and sim_model is not self.sim_model:
+            raise InvalidInputError(
+                "simulate(start=snapshot): sim_model is not the model the snapshot was taken "
+                "with; pass that one (or None).")
+        keep = {name: getattr(self.settings, name) for name in self.RESUMABLE}
+        if replace(settings, **keep) != self.settings:
+            raise InvalidInputError(
+                "simulate(start=snapshot): the settings differ from the snapshot's in more "
+                f"than {', '.join(self.RESUMABLE)}; use the snapshot's settings.")
+        early = [p.time for p in settings.pushes if p.time < self.time - 1e-9]
+        if early:
+            raise InvalidInputError(
+                f"simulate(start=snapshot): a push starts at {early[0]:g} s, before the "
+                f"snapshot's time {self.time:g} s; take the snapshot at or before the push.")
+
+
+def _copy_controller(controller: ControllerQP) -> ControllerQP:
+    """A deep copy of the controller sharing its robot and Pinocchio model (read-only)."""
+    memo = {id(controller.humanoid): controller.humanoid, id(controller.model): controller.model}
+    return copy.deepcopy(controller, memo)
+
+
+def _fingerprint(humanoid, motion, sim_model) -> tuple:
+    """What a snapshot was taken of: robot, motion (its samples' hash), model, dt."""
+    digest = hashlib.sha1(np.ascontiguousarray(motion.q).tobytes())
+    digest.update(np.ascontiguousarray(motion.t).tobytes())
+    return (humanoid.name, len(motion.t), float(motion.t[-1]), digest.hexdigest(),
+            float(sim_model.model.opt.timestep))
+
+
 class _FootState:
     """The contact state machine of one foot (module docstring)."""
 
@@ -306,6 +429,14 @@ class _FootState:
         self._mu_value = 1.0
         self.last_hold = schedule.footholds[foot][-1]
         self.touchdown_time = -np.inf
+
+    def copy(self) -> _FootState:
+        """A copy sharing the schedule and its footholds (compared by identity)."""
+        state = copy.copy(self)
+        state.slips = list(self.slips)
+        state.anchor_position = self.anchor_position.copy()
+        state.anchor_rotation = self.anchor_rotation.copy()
+        return state
 
     def _swing_at(self, time: float):
         for swing in self.schedule.swings:
@@ -370,7 +501,8 @@ def _foot_mu(plan) -> dict:
 
 def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
              settings: SimulationSettings | None = None, progress: bool = False,
-             sim_model: SimModel | None = None) -> SimulationResult:
+             sim_model: SimModel | None = None, *, snapshot_at: float | None = None,
+             start: SimulationSnapshot | None = None) -> SimulationResult:
     """Simulate the walk ``motion`` (realizing ``plan``) in MuJoCo; see the module docstring.
 
     Args:
@@ -383,6 +515,11 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
         settings: :class:`SimulationSettings`.
         progress: Show a progress bar.
         sim_model: A model already built (must match ``settings.dt`` and friction).
+        snapshot_at: Stop at the first step at or after this time [s] (on the motion's clock)
+            and return the state there in ``result.snapshot`` (:class:`SimulationSnapshot`).
+        start: Resume a run from its :class:`SimulationSnapshot` (same robot, motion, model
+            and settings, but for the pushes after the snapshot, the duration and the stops):
+            the result is that of the whole run from the motion's start.
 
     Returns:
         The :class:`SimulationResult`.
@@ -396,9 +533,14 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
     settings = settings or SimulationSettings()
     control_every = settings.steps(settings.control_period, "control_period")
     record_every = settings.steps(settings.record_period, "record_period")
-    reference = WalkReference(humanoid, plan, motion, dynamics)
-    model_sim = sim_model or build_sim_model(humanoid, boxes, settings.dt,
-                                             settings.friction_scale, settings.contact)
+    if start is not None:
+        model_sim = start.sim_model
+        start.check(settings, _fingerprint(humanoid, motion, model_sim), sim_model)
+        reference = start.reference
+    else:
+        reference = WalkReference(humanoid, plan, motion, dynamics)
+        model_sim = sim_model or build_sim_model(humanoid, boxes, settings.dt,
+                                                 settings.friction_scale, settings.contact)
     mj, smap = model_sim.model, model_sim.state_map
     data = model_sim.make_data(motion.q[0], motion.v[0])
     controller = ControllerQP(humanoid, reference.torso, settings.gains)
@@ -421,16 +563,41 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
 
     records = {key: [] for key in ("t", "q", "v", "tau", "foot_force", "foot_active",
                                    "foot_touching", "com")}
-    com_dev = base_dev = 0.0
+    com_dev = base_dev = com_dev_xy = 0.0
     com_dev_time = 0.0
     torque_ratio = friction_ratio = 0.0
     friction_time = torque_time = torque_joint = None
     fell, fall_time = False, None
-    stopped_on_slip = False
+    stopped_on_slip = stopped_on_deviation = False
     statuses: dict[str, int] = {}
     iterations = 0
+    elapsed_before = 0.0
     tau = np.zeros(humanoid.nv - 6)
+    foot_force = np.zeros((2, 3))
+    touching = [False, False]
+    q, v = motion.q[0].copy(), motion.v[0].copy()
     push_body = model_sim.root_body
+    pushed = False
+    first = -n_settle
+    snapshot = None
+    snapshot_step = (None if snapshot_at is None else
+                     max(int(math.ceil((float(snapshot_at) - float(motion.t[0])) / settings.dt
+                                       - 1e-9)), 0))
+    if snapshot_step is not None and not (
+            math.isfinite(float(snapshot_at)) and snapshot_step <= n_steps
+            and (start is None or snapshot_step >= start.step)):
+        raise InvalidInputError(
+            f"simulate(snapshot_at={snapshot_at!r}): expected a time [s] within the simulated "
+            f"span, {t0 if start is None else start.time:g} to {t0 + n_steps * settings.dt:g} s.")
+    if start is not None:
+        data, controller, feet, records, scalars, statuses, loop = start.restore()
+        (com_dev, com_dev_time, com_dev_xy, base_dev, torque_ratio, torque_time, torque_joint,
+         friction_ratio, friction_time, iterations, pushed, elapsed_before) = (
+            scalars[name] for name in _LOOP_SCALARS)
+        tau, foot_force, touching, q, v = (loop[name] for name in ("tau", "foot_force",
+                                                                    "touching", "q", "v"))
+        pdata = controller.data
+        first = start.step
 
     bar = None
     if progress:
@@ -438,10 +605,11 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
 
         bar = tqdm(total=n_steps, desc=f"simulation ({humanoid.name})", unit="ms",
                    leave=False, mininterval=0.5)
-    # load the controller's compiled kernel (numba's disk cache) before the clock starts
-    q, v = smap.to_pinocchio(data.qpos, data.qvel)
-    controller.build(q, v, reference.at(t0), [
-        state.contact(t0, settings.unload_time, unload_force) for state in feet])
+    if start is None:
+        # load the controller's compiled kernel (numba's disk cache) before the clock starts
+        q, v = smap.to_pinocchio(data.qpos, data.qvel)
+        controller.build(q, v, reference.at(t0), [
+            state.contact(t0, settings.unload_time, unload_force) for state in feet])
     wall = _time.perf_counter()
     # the ground's force on a foot: the external force on its body (only the soles touch the
     # ground, and pushes act on the root), world axes
@@ -456,12 +624,18 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
     sole_ids = controller.sole_ids
     pushes = [(push.time, push.time + push.duration,
                np.asarray(push.impulse, float) / push.duration) for push in settings.pushes]
-    pushed = False
     dt = settings.dt
-    foot_force = np.zeros((2, 3))
-    touching = [False, False]
-    for step in range(-n_settle, n_steps + 1):
+    for step in range(first, n_steps + 1):
         t = t0 + max(step, 0) * dt
+        if step == snapshot_step:
+            snapshot = SimulationSnapshot.capture(
+                t, step, settings, _fingerprint(humanoid, motion, model_sim), model_sim,
+                reference, data, controller, feet, records,
+                {**{name: value for name, value in locals().items() if name in _LOOP_SCALARS},
+                 "elapsed_before": elapsed_before + _time.perf_counter() - wall},
+                statuses, {"tau": tau, "foot_force": foot_force, "touching": touching,
+                           "q": q, "v": v})
+            break
         control = step % control_every == 0
         record = step >= 0 and step % record_every == 0
         if control or record:
@@ -490,6 +664,11 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
             deviation = float(np.sqrt(offset @ offset))
             if deviation > com_dev:
                 com_dev, com_dev_time = deviation, t
+            deviation_xy = math.hypot(offset[0], offset[1])
+            com_dev_xy = max(com_dev_xy, deviation_xy)
+            if (settings.stop_com_deviation is not None
+                    and deviation_xy > settings.stop_com_deviation):
+                stopped_on_deviation = True
             offset = q[:3] - ref.base_position
             base_dev = max(base_dev, float(np.sqrt(offset @ offset)))
             for i, state in enumerate(feet):
@@ -508,7 +687,8 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
             if settings.stop_slip is not None and any(
                     state.active and state.slip > settings.stop_slip for state in feet):
                 stopped_on_slip = True
-        if record or ((fell or stopped_on_slip) and step >= 0):
+        stopped = stopped_on_slip or stopped_on_deviation
+        if record or ((fell or stopped) and step >= 0):
             records["t"].append(t)
             records["q"].append(q)
             records["v"].append(v)
@@ -517,10 +697,10 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
             records["foot_active"].append([s.active for s in feet])
             records["foot_touching"].append(list(touching))
             records["com"].append(controller.com.copy())
-        if fell or stopped_on_slip or step == n_steps:
+        if fell or stopped or step == n_steps:
             break
         if step < 0:
-            com_dev = base_dev = friction_ratio = 0.0
+            com_dev = base_dev = friction_ratio = com_dev_xy = 0.0
             for i, state in enumerate(feet):
                 state.slip = 0.0
                 state.anchor_position = pdata.oMf[sole_ids[i]].translation.copy()
@@ -541,21 +721,23 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
                 torque_ratio, torque_time, torque_joint = float(ratios[worst]), t, worst
         if bar is not None and step % 100 == 0:
             bar.update(100)
-    elapsed = _time.perf_counter() - wall
+    elapsed = elapsed_before + _time.perf_counter() - wall
     if bar is not None:
         bar.close()
     for state in feet:
         if state.active:
             state.slips.append(state.slip)
     slips = {foot: max(state.slips, default=0.0) for foot, state in zip(FEET, feet, strict=True)}
-    simulated = records["t"][-1] - t0
+    simulated = records["t"][-1] - t0 if records["t"] else 0.0
     metrics = {
         "fell": fell,
         "fall_time_s": fall_time,
         "stopped_on_slip": stopped_on_slip,
+        "stopped_on_deviation": stopped_on_deviation,
         "simulated_s": simulated,
         "duration_s": duration,
         "com_deviation_max_m": com_dev,
+        "com_deviation_horizontal_max_m": com_dev_xy,
         "com_deviation_time_s": com_dev_time,
         "base_deviation_max_m": base_dev,
         "stance_slip_max_m": max(slips.values()),
@@ -590,7 +772,7 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
         tau=np.array(records["tau"]), foot_force=np.array(records["foot_force"]),
         foot_active=np.array(records["foot_active"], bool),
         foot_touching=np.array(records["foot_touching"], bool), com=np.array(records["com"]),
-        metrics=metrics,
+        metrics=metrics, snapshot=snapshot,
     )
 
 
