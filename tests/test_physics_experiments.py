@@ -122,3 +122,37 @@ def test_the_experiment_command_refuses_bad_options(tmp_path, capsys):
     assert main(["experiment", "slip", "--quick", "--scheduler", "tcp://127.0.0.1:9",
                  "--out", str(tmp_path / "c")]) == 2
     assert "no Dask scheduler answers at 'tcp://127.0.0.1:9'" in capsys.readouterr().err
+
+
+def test_a_push_from_the_snapshot_is_the_whole_walk_simulated_from_its_start(talos_case):
+    """The snapshot at the push time (MuJoCo, the controller's ProxQP warm start, the feet)
+    gives the whole run's result bit for bit."""
+    from wholebody_cwc.sim.simulation import Push, simulate
+
+    resumed = pe.simulate_push(talos_case, "mid-single", (0.0, 25.0, 0.0), keep_result=True)
+    whole = pe.simulate_push(talos_case, "mid-single", (0.0, 25.0, 0.0), from_snapshot=False,
+                             keep_result=True)
+    a, b = resumed.pop("result"), whole.pop("result")
+    assert resumed.pop("wall_s") < whole.pop("wall_s")
+    assert resumed == whole and resumed["survived"]
+    for name in ("t", "q", "v", "tau", "foot_force", "com"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert a.metrics["controller"]["iterations"] == b.metrics["controller"]["iterations"]
+    # a snapshot resumes only the run it was taken of
+    humanoid, plan, motion, boxes, dynamics = pe._load_case(talos_case)
+    snapshot = pe.push_snapshot(talos_case, "mid-single")
+    early = pe.push_settings(pushes=(Push(snapshot.time - 0.5, (0.0, 5.0, 0.0)),))
+    with pytest.raises(InvalidInputError, match="before the snapshot's time"):
+        simulate(humanoid, plan, motion, boxes, dynamics, early, start=snapshot)
+    other = pe.push_settings()
+    other = type(other)(**{**other.__dict__, "fall_distance": 0.5})
+    with pytest.raises(InvalidInputError, match="settings differ"):
+        simulate(humanoid, plan, motion, boxes, dynamics, other, start=snapshot)
+
+
+def test_a_push_beyond_the_deviation_stop_ends_early_and_would_not_have_survived(talos_case):
+    stopped = pe.simulate_push(talos_case, "mid-single", (0.0, 60.0, 0.0))
+    assert stopped["stopped_on_deviation"] and not stopped["survived"], stopped
+    assert stopped["com_deviation_horizontal_max_m"] > pe.PUSH_STOP_DEVIATION
+    whole = pe.simulate_push(talos_case, "mid-single", (0.0, 60.0, 0.0), stop_deviation=None)
+    assert not whole["survived"] and whole["simulated_s"] > stopped["simulated_s"], whole

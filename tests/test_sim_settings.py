@@ -41,7 +41,9 @@ def test_good_gains_are_accepted_as_floats():
     ("settle_time", -0.1, ">= 0"), ("swing_clearance", math.inf, ">= 0"),
     ("late_descent_speed", -0.2, ">= 0"), ("early_contact_fraction", 1.5, "<= 1"),
     ("contact_threshold", -0.02, ">= 0"), ("duration", 0.0, "> 0"),
-    ("duration", math.nan, "> 0"),
+    ("duration", math.nan, "> 0"), ("stop_slip", 0.0, "> 0"),
+    ("stop_com_deviation", 0.0, "> 0"), ("stop_com_deviation", -0.1, "> 0"),
+    ("stop_com_deviation", math.nan, "> 0"), ("stop_com_deviation", "far", "> 0"),
 ])
 def test_simulation_settings_reject_bad_values(field, value, expected):
     with pytest.raises(InvalidInputError) as error:

@@ -57,6 +57,11 @@ PUSH_PHASES = ("mid-single", "double", "touchdown")
 TOUCHDOWN_DELAY = 0.05
 #: Push bars: a survived push leaves every stance slip and the final soles within this [m].
 PUSH_SLIP_LIMIT = 0.02
+#: A pushed run stops, not survived, once its CoM is this far [m] from the plan's in the
+#: horizontal plane (``SimulationSettings.stop_com_deviation``): docs/physics_experiments.md
+#: has the measurements it is chosen from (survived pushes stay far inside it, and runs
+#: past it do not finish on their footholds).
+PUSH_STOP_DEVIATION = 0.12
 #: A slip run fails when a step slides more than this [m] (issue 18's bar) or the robot falls.
 SLIP_LIMIT = 0.005
 #: A slip run stops once a stance has slid this far [m] (a sliding robot's controller QPs are
@@ -239,7 +244,8 @@ def push_outcome(humanoid, motion, result) -> dict:
     """Whether a pushed walk survived: ``{survived, fell, max_slip_m, final_sole_error_m}``.
 
     Survived: no fall, the simulation reached the motion's end (it stops as soon as a stance
-    slides more than :data:`PUSH_SLIP_LIMIT`: ``SimulationSettings.stop_slip``), every stance
+    slides more than :data:`PUSH_SLIP_LIMIT`, ``SimulationSettings.stop_slip``, or the CoM
+    strays :data:`PUSH_STOP_DEVIATION` from the plan's, ``stop_com_deviation``), every stance
     slipped at most that and both soles end within it of the motion's last soles.
     """
     from .sim.slip import simulation_slips, sole_positions
@@ -250,28 +256,85 @@ def push_outcome(humanoid, motion, result) -> dict:
     planned = sole_positions(humanoid, motion.q[-1:])
     error = max(float(np.linalg.norm(final[f][0] - planned[f][0])) for f in final)
     finished = float(result.t[-1]) >= float(motion.t[-1]) - 0.02
-    survived = (not result.fell and not result.metrics.get("stopped_on_slip") and finished
+    survived = (not result.fell and not result.metrics.get("stopped_on_slip")
+                and not result.metrics.get("stopped_on_deviation") and finished
                 and max_slip <= PUSH_SLIP_LIMIT
                 and error <= PUSH_SLIP_LIMIT)
     return {"survived": bool(survived), "fell": result.fell, "max_slip_m": max_slip,
             "final_sole_error_m": error}
 
 
-def simulate_push(folder: str, phase: str, impulse) -> dict:
-    """Simulate a prepared walk with one 0.1 s push of ``impulse`` [N s] (3,) at ``phase``.
+def push_settings(stop_deviation: float | None = PUSH_STOP_DEVIATION, pushes: tuple = ()):
+    """The :class:`~.sim.simulation.SimulationSettings` of the push experiment.
+
+    Args:
+        stop_deviation: ``stop_com_deviation`` [m] (None: never stop on it).
+        pushes: The pushes.
+    """
+    from .sim.simulation import SimulationSettings
+
+    return SimulationSettings(pushes=pushes, stop_slip=PUSH_SLIP_LIMIT,
+                              stop_com_deviation=stop_deviation)
+
+
+@functools.lru_cache(maxsize=4)
+def push_snapshot(folder: str, phase: str):
+    """The unpushed walk simulated up to the push time of ``phase`` (cached a worker).
 
     Returns:
-        :func:`push_outcome` with ``push_time_s``.
+        The :class:`~.sim.simulation.SimulationSnapshot` there: every push of a bisection
+        starts from it (the result is bit for bit that of the whole walk simulated from its
+        start: tests/test_sim_snapshot.py).
     """
-    from .sim.simulation import Push, SimulationSettings, simulate
+    from .sim.simulation import simulate
 
     humanoid, plan, motion, boxes, dynamics = _load_case(folder)
-    time = push_times(plan)[phase]
-    settings = SimulationSettings(pushes=(Push(time, tuple(float(x) for x in impulse)),),
-                                  stop_slip=PUSH_SLIP_LIMIT)
+    settings = push_settings()
     result = simulate(humanoid, plan, motion, boxes, dynamics, settings,
-                      sim_model=_sim_model(folder, settings.friction_scale))
-    return {**push_outcome(humanoid, motion, result), "push_time_s": time}
+                      sim_model=_sim_model(folder, settings.friction_scale),
+                      snapshot_at=push_times(plan)[phase])
+    return result.snapshot
+
+
+def simulate_push(folder: str, phase: str, impulse, from_snapshot: bool = True,
+                  stop_deviation: float | None = PUSH_STOP_DEVIATION,
+                  keep_result: bool = False) -> dict:
+    """Simulate a prepared walk with one 0.1 s push of ``impulse`` [N s] (3,) at ``phase``.
+
+    Args:
+        folder: The prepared case.
+        phase: A push phase (:data:`PUSH_PHASES`).
+        impulse: World axes [N s].
+        from_snapshot: Start at the push time from :func:`push_snapshot` (else: simulate
+            the walk from its start).
+        stop_deviation: Stop when the CoM is this far from the plan's [m] (None: never).
+        keep_result: Also return the :class:`~.sim.simulation.SimulationResult` (``result``).
+
+    Returns:
+        :func:`push_outcome` with ``push_time_s``, ``stopped_on_deviation``,
+        ``com_deviation_horizontal_max_m``, ``simulated_s`` and ``wall_s``.
+    """
+    import time as _time
+
+    from .sim.simulation import Push, simulate
+
+    wall = _time.perf_counter()
+    humanoid, plan, motion, boxes, dynamics = _load_case(folder)
+    time = push_times(plan)[phase]
+    settings = push_settings(stop_deviation, (Push(time, tuple(float(x) for x in impulse)),))
+    start = push_snapshot(folder, phase) if from_snapshot else None
+    result = simulate(humanoid, plan, motion, boxes, dynamics, settings,
+                      sim_model=_sim_model(folder, settings.friction_scale), start=start)
+    metrics = result.metrics
+    row = {**push_outcome(humanoid, motion, result), "push_time_s": time,
+           "stopped_on_deviation": bool(metrics["stopped_on_deviation"]),
+           "stopped_on_slip": bool(metrics["stopped_on_slip"]),
+           "com_deviation_horizontal_max_m": float(metrics["com_deviation_horizontal_max_m"]),
+           "simulated_s": float(metrics["simulated_s"]),
+           "wall_s": _time.perf_counter() - wall}
+    if keep_result:
+        row["result"] = result
+    return row
 
 
 def push_task(folder: str, phase: str, direction_deg: float, robot: str, terrain: str,
@@ -279,26 +342,43 @@ def push_task(folder: str, phase: str, direction_deg: float, robot: str, terrain
     """The largest impulse a prepared walk survives at ``phase`` along ``direction_deg`` (task).
 
     The bracket starts at a quarter of the robot's mass in N s (Talos ~ 22 N s, G1 ~ 8 N s),
-    doubled while survived, then bisected to ``tolerance`` [N s].
+    doubled while survived, then bisected to ``tolerance`` [N s]. Every push starts from the
+    unpushed walk's state at the push time (:func:`push_snapshot`, simulated once a worker).
 
     Returns:
         ``{planner, objective, robot, terrain, push_phase, direction_deg, survived_impulse_Ns,
-        margin_at_push, push_time_s, tried [[impulse, survived], ...], simulations}``.
+        margin_at_push, push_time_s, tried [[impulse, survived], ...], simulations,
+        stop_com_deviation_m, probes [{impulse_Ns, survived, fell, stopped_on_slip,
+        stopped_on_deviation, com_deviation_horizontal_max_m, max_slip_m, simulated_s,
+        wall_s}], wall_s}``: ``probes`` are the simulations of ``tried`` (their CoM's largest
+        horizontal distance from the plan's [m], the simulated time [s] and the wall time [s]).
     """
+    import time as _time
+
+    wall = _time.perf_counter()
     humanoid, plan, _, _, _ = _load_case(folder)
     time = push_times(plan)[phase]
     angle = math.radians(direction_deg)
     direction = np.array([math.cos(angle), math.sin(angle), 0.0])
+    probes = []
 
     def survives(magnitude: float) -> bool:
-        return magnitude <= 0 or simulate_push(folder, phase, magnitude * direction)["survived"]
+        if magnitude <= 0:
+            return True
+        row = simulate_push(folder, phase, magnitude * direction)
+        probes.append({"impulse_Ns": float(magnitude), **{key: row[key] for key in (
+            "survived", "fell", "stopped_on_slip", "stopped_on_deviation",
+            "com_deviation_horizontal_max_m", "max_slip_m", "simulated_s", "wall_s")}})
+        return row["survived"]
 
     high = max(4.0, round(0.25 * humanoid.mass))
     survived, tried = largest_survived(survives, high, tolerance)
     return {**_case_fields(robot, terrain, planner), "push_phase": phase,
             "direction_deg": float(direction_deg), "survived_impulse_Ns": survived,
             "margin_at_push": float(np.interp(time, plan.t, plan.margin)),
-            "push_time_s": time, "tried": tried, "simulations": len(tried)}
+            "push_time_s": time, "tried": tried, "simulations": len(tried),
+            "stop_com_deviation_m": PUSH_STOP_DEVIATION, "probes": probes,
+            "wall_s": _time.perf_counter() - wall}
 
 
 # ------------------------------------------------------------------------------ the sweep
