@@ -28,6 +28,13 @@ def test_controller_gains_reject_a_bad_pyramid(facets):
         ControllerGains(friction_facets=facets)
 
 
+@pytest.mark.parametrize("cap", [0, 2.5, True, "100"])
+def test_controller_gains_reject_a_bad_iteration_cap(cap):
+    for name in ("max_iterations", "max_inner_iterations"):
+        with pytest.raises(InvalidInputError, match=f"ControllerGains.{name} = "):
+            ControllerGains(**{name: cap})
+
+
 def test_good_gains_are_accepted_as_floats():
     gains = ControllerGains(com_kp=50, contact_kp=0, friction_facets=6)
     assert gains.com_kp == 50.0 and isinstance(gains.com_kp, float)

@@ -61,7 +61,12 @@ PUSH_SLIP_LIMIT = 0.02
 #: horizontal plane (``SimulationSettings.stop_com_deviation``): docs/physics_experiments.md
 #: has the measurements it is chosen from (survived pushes stay far inside it, and runs
 #: past it do not finish on their footholds).
-PUSH_STOP_DEVIATION = 0.12
+PUSH_STOP_DEVIATION = 0.15
+#: ProxQP's inner-iteration cap of the push experiment's controller
+#: (``ControllerGains.max_inner_iterations``; the default 1500 let a failing cold solve of a
+#: robot pushed to the edge take 10 s, and one push 250 s). Walks and pushes that the
+#: controller solves normally take the same iterations with either cap.
+PUSH_INNER_ITERATIONS = 100
 #: A slip run fails when a step slides more than this [m] (issue 18's bar) or the robot falls.
 SLIP_LIMIT = 0.005
 #: A slip run stops once a stance has slid this far [m] (a sliding robot's controller QPs are
@@ -271,10 +276,12 @@ def push_settings(stop_deviation: float | None = PUSH_STOP_DEVIATION, pushes: tu
         stop_deviation: ``stop_com_deviation`` [m] (None: never stop on it).
         pushes: The pushes.
     """
+    from .sim.controller import ControllerGains
     from .sim.simulation import SimulationSettings
 
     return SimulationSettings(pushes=pushes, stop_slip=PUSH_SLIP_LIMIT,
-                              stop_com_deviation=stop_deviation)
+                              stop_com_deviation=stop_deviation,
+                              gains=ControllerGains(max_inner_iterations=PUSH_INNER_ITERATIONS))
 
 
 @functools.lru_cache(maxsize=4)
@@ -283,8 +290,8 @@ def push_snapshot(folder: str, phase: str):
 
     Returns:
         The :class:`~.sim.simulation.SimulationSnapshot` there: every push of a bisection
-        starts from it (the result is bit for bit that of the whole walk simulated from its
-        start: tests/test_sim_snapshot.py).
+        starts from it (the result is that of the whole walk simulated from its start, up to
+        the simulation's own run-to-run rounding: tests/test_physics_experiments.py).
     """
     from .sim.simulation import simulate
 

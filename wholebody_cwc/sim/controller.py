@@ -141,6 +141,9 @@ class ControllerGains:
         eps_abs: ProxQP absolute tolerance.
         max_iterations: ProxQP's iteration cap per solve (its default, 10 000, let a
             struggling controller spend seconds a step: a warm start takes ~2, a cold one ~300).
+        max_inner_iterations: ProxQP's cap on the inner (semi-smooth Newton) iterations of
+            each of those (``max_iter_in``; its default, 1500, let one cold solve of a pushed
+            robot past recovery take 10 s: up to 1000 x 1500 iterations).
     """
 
     com_kp: float = 40.0
@@ -171,6 +174,7 @@ class ControllerGains:
     min_normal_force: float = 0.0
     eps_abs: float = 1e-6
     max_iterations: int = 1000
+    max_inner_iterations: int = 1500
 
     #: Fields that must be > 0 (the others must be >= 0): the Hessian's regularization, the
     #: torque scale, the joint-range horizon and the solver tolerance.
@@ -186,7 +190,7 @@ class ControllerGains:
         from dataclasses import fields
 
         for item in fields(self):
-            if item.name in ("friction_facets", "max_iterations"):
+            if item.name in ("friction_facets", "max_iterations", "max_inner_iterations"):
                 continue
             value = check_number(
                 "ControllerGains", item.name, getattr(self, item.name),
@@ -196,12 +200,13 @@ class ControllerGains:
                      "the default" if item.name in self.POSITIVE else
                      "gains and weights cannot be negative; use 0 to switch a term off"))
             object.__setattr__(self, item.name, value)
-        cap = self.max_iterations
-        if isinstance(cap, bool) or not isinstance(cap, (int, np.integer)) or cap < 1:
-            raise InvalidInputError(
-                f"ControllerGains.max_iterations = {cap!r}; expected a whole number >= 1 "
-                "(ProxQP's iterations per solve; default 1000)."
-            )
+        for name, default in (("max_iterations", 1000), ("max_inner_iterations", 1500)):
+            cap = getattr(self, name)
+            if isinstance(cap, bool) or not isinstance(cap, (int, np.integer)) or cap < 1:
+                raise InvalidInputError(
+                    f"ControllerGains.{name} = {cap!r}; expected a whole number >= 1 "
+                    f"(ProxQP's iterations per solve; default {default})."
+                )
         facets = self.friction_facets
         if isinstance(facets, bool) or not isinstance(facets, (int, np.integer)) or facets < 3:
             raise InvalidInputError(
@@ -496,6 +501,7 @@ class ControllerQP:
         qp = proxsuite.proxqp.dense.QP(self.n, self.n_eq, self.n_in)
         qp.settings.eps_abs = self.gains.eps_abs
         qp.settings.max_iter = int(self.gains.max_iterations)
+        qp.settings.max_iter_in = int(self.gains.max_inner_iterations)
         qp.settings.eps_rel = 0.0
         qp.settings.verbose = False
         # ProxQP 0.8's infeasibility test (default 1e-4) fires on these feasible problems
@@ -514,7 +520,9 @@ class ControllerQP:
         crashes): the copy's solver is a new one initialized on the problem of the original's
         last initialization (the same Ruiz scaling, which ``update`` keeps) with the original's
         results (primal and dual solution and proximal parameters: the warm start), so
-        its next solves give the same iterates, bit for bit (tests/test_sim_snapshot.py).
+        its next solves take the same path as the original's. (Not always bit for bit: ProxQP
+        0.8's solution of one problem differs between solver objects by ~1e-10, it depends on
+        where its buffers are allocated; the simulation itself repeats only to that rounding.)
         """
         import pickle
 

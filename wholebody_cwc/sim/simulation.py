@@ -519,7 +519,8 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
             and return the state there in ``result.snapshot`` (:class:`SimulationSnapshot`).
         start: Resume a run from its :class:`SimulationSnapshot` (same robot, motion, model
             and settings, but for the pushes after the snapshot, the duration and the stops):
-            the result is that of the whole run from the motion's start.
+            the result is that of the whole run from the motion's start (up to ProxQP's
+            rounding, which also makes two whole runs differ: ~1e-5 in q after a walk).
 
     Returns:
         The :class:`SimulationResult`.
