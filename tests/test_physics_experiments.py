@@ -109,7 +109,8 @@ def test_a_push_the_cwc_plan_survives_and_a_larger_one_it_does_not(talos_case):
     assert small["survived"] and not small["fell"], small
     assert small["max_slip_m"] <= pe.PUSH_SLIP_LIMIT
     large = pe.simulate_push(talos_case, "mid-single", (0.0, 150.0, 0.0))
-    assert not large["survived"] and large["fell"], large
+    # it falls, or is stopped before: its CoM strays beyond PUSH_STOP_DEVIATION
+    assert not large["survived"] and (large["fell"] or large["stopped_on_deviation"]), large
 
 
 def test_the_experiment_command_refuses_bad_options(tmp_path, capsys):
