@@ -1,6 +1,7 @@
 """The physics experiments: the slip measure, the bisection, pushes survived and not, the tasks."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -108,7 +109,8 @@ def test_a_push_the_cwc_plan_survives_and_a_larger_one_it_does_not(talos_case):
     assert small["survived"] and not small["fell"], small
     assert small["max_slip_m"] <= pe.PUSH_SLIP_LIMIT
     large = pe.simulate_push(talos_case, "mid-single", (0.0, 150.0, 0.0))
-    assert not large["survived"] and large["fell"], large
+    # it falls, or is stopped before: its CoM strays beyond PUSH_STOP_DEVIATION
+    assert not large["survived"] and (large["fell"] or large["stopped_on_deviation"]), large
 
 
 def test_the_experiment_command_refuses_bad_options(tmp_path, capsys):
@@ -122,3 +124,45 @@ def test_the_experiment_command_refuses_bad_options(tmp_path, capsys):
     assert main(["experiment", "slip", "--quick", "--scheduler", "tcp://127.0.0.1:9",
                  "--out", str(tmp_path / "c")]) == 2
     assert "no Dask scheduler answers at 'tcp://127.0.0.1:9'" in capsys.readouterr().err
+
+
+def test_a_push_from_the_snapshot_is_the_whole_walk_simulated_from_its_start(talos_case):
+    """The snapshot at the push time (MuJoCo, the controller's ProxQP warm start, the feet)
+    gives the whole run's result.
+
+    Not always bit for bit: ProxQP 0.8 solves one problem to results that differ by ~1e-10
+    between solver objects (its buffers' addresses), so two whole runs from t = 0 differ too
+    (measured: up to 2.5e-5 in q after this walk); the tolerance is 40 times that.
+    """
+    from wholebody_cwc.sim.simulation import Push, simulate
+
+    resumed = pe.simulate_push(talos_case, "mid-single", (0.0, 25.0, 0.0), keep_result=True)
+    whole = pe.simulate_push(talos_case, "mid-single", (0.0, 25.0, 0.0), from_snapshot=False,
+                             keep_result=True)
+    a, b = resumed.pop("result"), whole.pop("result")
+    assert resumed["survived"] and whole["survived"]
+    assert {k: v for k, v in resumed.items() if k in ("fell", "stopped_on_slip",
+                                                       "stopped_on_deviation")} == \
+        {k: v for k, v in whole.items() if k in ("fell", "stopped_on_slip",
+                                                  "stopped_on_deviation")}
+    np.testing.assert_array_equal(a.t, b.t)
+    np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-3)
+    assert resumed["com_deviation_horizontal_max_m"] == pytest.approx(
+        whole["com_deviation_horizontal_max_m"], abs=1e-4)
+    # a snapshot resumes only the run it was taken of
+    humanoid, plan, motion, boxes, dynamics = pe._load_case(talos_case)
+    snapshot = pe.push_snapshot(talos_case, "mid-single")
+    early = pe.push_settings(pushes=(Push(snapshot.time - 0.5, (0.0, 5.0, 0.0)),))
+    with pytest.raises(InvalidInputError, match="before the snapshot's time"):
+        simulate(humanoid, plan, motion, boxes, dynamics, early, start=snapshot)
+    other = replace(pe.push_settings(), fall_distance=0.5)
+    with pytest.raises(InvalidInputError, match="settings differ"):
+        simulate(humanoid, plan, motion, boxes, dynamics, other, start=snapshot)
+
+
+def test_a_push_beyond_the_deviation_stop_ends_early_and_would_not_have_survived(talos_case):
+    stopped = pe.simulate_push(talos_case, "mid-single", (0.0, 60.0, 0.0))
+    assert stopped["stopped_on_deviation"] and not stopped["survived"], stopped
+    assert stopped["com_deviation_horizontal_max_m"] > pe.PUSH_STOP_DEVIATION
+    whole = pe.simulate_push(talos_case, "mid-single", (0.0, 60.0, 0.0), stop_deviation=None)
+    assert not whole["survived"] and whole["simulated_s"] > stopped["simulated_s"], whole

@@ -52,6 +52,7 @@ is switched on.
 
 from __future__ import annotations
 
+import copy
 import logging
 from dataclasses import dataclass
 
@@ -140,6 +141,9 @@ class ControllerGains:
         eps_abs: ProxQP absolute tolerance.
         max_iterations: ProxQP's iteration cap per solve (its default, 10 000, let a
             struggling controller spend seconds a step: a warm start takes ~2, a cold one ~300).
+        max_inner_iterations: ProxQP's cap on the inner (semi-smooth Newton) iterations of
+            each of those (``max_iter_in``; its default, 1500, let one cold solve of a pushed
+            robot past recovery take 10 s: up to 1000 x 1500 iterations).
     """
 
     com_kp: float = 40.0
@@ -170,6 +174,7 @@ class ControllerGains:
     min_normal_force: float = 0.0
     eps_abs: float = 1e-6
     max_iterations: int = 1000
+    max_inner_iterations: int = 1500
 
     #: Fields that must be > 0 (the others must be >= 0): the Hessian's regularization, the
     #: torque scale, the joint-range horizon and the solver tolerance.
@@ -185,7 +190,7 @@ class ControllerGains:
         from dataclasses import fields
 
         for item in fields(self):
-            if item.name in ("friction_facets", "max_iterations"):
+            if item.name in ("friction_facets", "max_iterations", "max_inner_iterations"):
                 continue
             value = check_number(
                 "ControllerGains", item.name, getattr(self, item.name),
@@ -195,12 +200,13 @@ class ControllerGains:
                      "the default" if item.name in self.POSITIVE else
                      "gains and weights cannot be negative; use 0 to switch a term off"))
             object.__setattr__(self, item.name, value)
-        cap = self.max_iterations
-        if isinstance(cap, bool) or not isinstance(cap, (int, np.integer)) or cap < 1:
-            raise InvalidInputError(
-                f"ControllerGains.max_iterations = {cap!r}; expected a whole number >= 1 "
-                "(ProxQP's iterations per solve; default 1000)."
-            )
+        for name, default in (("max_iterations", 1000), ("max_inner_iterations", 1500)):
+            cap = getattr(self, name)
+            if isinstance(cap, bool) or not isinstance(cap, (int, np.integer)) or cap < 1:
+                raise InvalidInputError(
+                    f"ControllerGains.{name} = {cap!r}; expected a whole number >= 1 "
+                    f"(ProxQP's iterations per solve; default {default})."
+                )
         facets = self.friction_facets
         if isinstance(facets, bool) or not isinstance(facets, (int, np.integer)) or facets < 3:
             raise InvalidInputError(
@@ -324,6 +330,7 @@ class ControllerQP:
         self.q_upper = np.asarray(self.model.upperPositionLimit[7:], float)
         self.gravity = np.asarray(self.model.gravity.linear, float).copy()
         self._qp = None
+        self._init_problem = None
         self.solves = 0
         self.cold_restarts = 0
         self.relaxed_limits = 0
@@ -474,21 +481,69 @@ class ControllerQP:
         """A new ProxQP dense solver, initialized and solved cold on ``problem``."""
         import proxsuite
 
+        qp = self._new_solver(problem)
+        qp.solve()
+        # from the next solve on: start from this step's primal and dual solution (asked for
+        # before the first solve, ProxQP 0.8 crashes)
+        qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        return qp
+
+    def _new_solver(self, problem: QPData):
+        """A new ProxQP dense solver initialized on ``problem``, not solved.
+
+        Its Ruiz scaling is computed here and kept by every later ``update``: the problem is
+        kept for :meth:`__deepcopy__`.
+        """
+        import proxsuite
+
+        self._init_problem = tuple(np.array(a, copy=True) for a in (
+            problem.H, problem.g, problem.A, problem.b, problem.C, problem.l, problem.u))
         qp = proxsuite.proxqp.dense.QP(self.n, self.n_eq, self.n_in)
         qp.settings.eps_abs = self.gains.eps_abs
         qp.settings.max_iter = int(self.gains.max_iterations)
+        qp.settings.max_iter_in = int(self.gains.max_inner_iterations)
         qp.settings.eps_rel = 0.0
         qp.settings.verbose = False
         # ProxQP 0.8's infeasibility test (default 1e-4) fires on these feasible problems
         # (force rows 1e3 times the acceleration rows): keep it for true certificates only
         qp.settings.eps_primal_inf = INFEASIBILITY_TOLERANCE
         qp.settings.eps_dual_inf = INFEASIBILITY_TOLERANCE
-        qp.init(problem.H, problem.g, problem.A, problem.b, problem.C, problem.l, problem.u)
-        qp.solve()
-        # from the next solve on: start from this step's primal and dual solution (asked for
-        # before the first solve, ProxQP 0.8 crashes)
-        qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        qp.init(*self._init_problem)
         return qp
+
+    def __deepcopy__(self, memo) -> ControllerQP:
+        """A copy that goes on exactly as this controller would (a simulation snapshot).
+
+        The robot, its Pinocchio model and the gains are shared (read-only); the buffers, the
+        Pinocchio data and the counters are copied. ProxQP's solver cannot be copied (a
+        ``copy.deepcopy`` of a ``proxqp.dense.QP`` has no workspace: its next ``update``
+        crashes): the copy's solver is a new one initialized on the problem of the original's
+        last initialization (the same Ruiz scaling, which ``update`` keeps) with the original's
+        results (primal and dual solution and proximal parameters: the warm start), so
+        its next solves take the same path as the original's. (Not always bit for bit: ProxQP
+        0.8's solution of one problem differs between solver objects by ~1e-10, it depends on
+        where its buffers are allocated; the simulation itself repeats only to that rounding.)
+        """
+        import pickle
+
+        import proxsuite
+
+        clone = object.__new__(ControllerQP)
+        memo[id(self)] = clone
+        memo.setdefault(id(self.humanoid), self.humanoid)
+        memo.setdefault(id(self.model), self.model)
+        memo.setdefault(id(self.gains), self.gains)
+        for name, value in self.__dict__.items():
+            if name != "_qp":
+                setattr(clone, name, copy.deepcopy(value, memo))
+        clone._qp = None
+        if self._qp is not None:
+            qp = clone._new_solver(QPData(*self._init_problem))
+            warm = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            qp.settings.initial_guess = warm
+            qp.results = pickle.loads(pickle.dumps(self._qp)).results
+            clone._qp = qp
+        return clone
 
     @property
     def status(self) -> str:
