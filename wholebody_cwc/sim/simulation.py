@@ -123,6 +123,10 @@ class SimulationSettings:
             (None: never) [m]; ``metrics["stopped_on_slip"]`` then says so. An experiment whose
             verdict is already "failed" at that slip (a push survived only with slip <= 2 cm)
             need not simulate a robot sliding about, whose controller QPs are the costliest.
+        replanning: Re-plan the centroidal references in the loop
+            (:class:`~.replanning.Replanning`; None: track the plan open loop). ``simulate``
+            then needs ``replanner=`` (:func:`~.replanning.walk_replanner`); the re-plans are
+            in ``metrics["replan"]`` (:mod:`~.replanning`).
     """
 
     dt: float = DEFAULT_DT
@@ -145,6 +149,7 @@ class SimulationSettings:
     step_clearance: float = 0.4
     step_swing_peak: float = 0.65
     stop_slip: float | None = None
+    replanning: object | None = None
 
     def __post_init__(self) -> None:
         """Validate every field (units in the class docstring).
@@ -191,6 +196,13 @@ class SimulationSettings:
             raise InvalidInputError(
                 f"{owner}.contact = {self.contact!r}; expected a ContactOptions "
                 "(wholebody_cwc.sim.model.ContactOptions(...)).")
+        if self.replanning is not None:
+            from .replanning import Replanning
+
+            if not isinstance(self.replanning, Replanning):
+                raise InvalidInputError(
+                    f"{owner}.replanning = {self.replanning!r}; expected a Replanning "
+                    "(wholebody_cwc.sim.replanning.Replanning(...)) or None (open loop).")
         pushes = tuple(self.pushes) if isinstance(self.pushes, (list, tuple)) else None
         if pushes is None or not all(isinstance(p, Push) for p in pushes):
             raise InvalidInputError(
@@ -370,7 +382,7 @@ def _foot_mu(plan) -> dict:
 
 def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
              settings: SimulationSettings | None = None, progress: bool = False,
-             sim_model: SimModel | None = None) -> SimulationResult:
+             sim_model: SimModel | None = None, replanner=None) -> SimulationResult:
     """Simulate the walk ``motion`` (realizing ``plan``) in MuJoCo; see the module docstring.
 
     Args:
@@ -383,6 +395,8 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
         settings: :class:`SimulationSettings`.
         progress: Show a progress bar.
         sim_model: A model already built (must match ``settings.dt`` and friction).
+        replanner: The :class:`~wholebody_cwc.planning.receding.RecedingHorizonPlanner` of
+            ``plan`` (needed with ``settings.replanning``; :func:`~.replanning.walk_replanner`).
 
     Returns:
         The :class:`SimulationResult`.
@@ -397,6 +411,11 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
     control_every = settings.steps(settings.control_period, "control_period")
     record_every = settings.steps(settings.record_period, "record_period")
     reference = WalkReference(humanoid, plan, motion, dynamics)
+    loop_replanner = None
+    if settings.replanning is not None:
+        from .replanning import LoopReplanner
+
+        loop_replanner = LoopReplanner(replanner, settings.replanning, humanoid, plan)
     model_sim = sim_model or build_sim_model(humanoid, boxes, settings.dt,
                                              settings.friction_scale, settings.contact)
     mj, smap = model_sim.model, model_sim.state_map
@@ -478,6 +497,8 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
                 state._mu_value = mus.get(state.hold.name, 1.0)
                 state.track_slip(pose)
             ref = _swing_reference(reference.at(t, reuse=True), feet, t, settings)
+            if loop_replanner is not None and step >= 0:
+                loop_replanner.step(t, q, v, ref)  # the newest plan's centroidal references
             out = controller.step(q, v, ref, [
                 state.contact(t, settings.unload_time, unload_force) for state in feet],
                 update_kinematics=False)
@@ -503,7 +524,11 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
                     ratio = ft / fn / (state._mu_value * settings.friction_scale)
                     if ratio > friction_ratio:
                         friction_ratio, friction_time = ratio, t
-            if com[2] < ref.com[2] - settings.fall_drop or deviation > settings.fall_distance:
+            planned, distance = ref.com, deviation
+            if loop_replanner is not None:  # a fall is judged against the nominal plan
+                planned = loop_replanner.nominal_com
+                distance = float(np.linalg.norm(com - planned))
+            if com[2] < planned[2] - settings.fall_drop or distance > settings.fall_distance:
                 fell, fall_time = True, t
             if settings.stop_slip is not None and any(
                     state.active and state.slip > settings.stop_slip for state in feet):
@@ -571,8 +596,10 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
         "early_touchdown_max_s": max(state.early for state in feet),
         "real_time_factor": simulated / elapsed if elapsed > 0 else float("inf"),
         "wall_time_s": elapsed,
-        "settings": {**{k: v for k, v in asdict(settings).items() if k not in ("gains",
-                                                                              "pushes")},
+        "settings": {**{k: v for k, v in asdict(settings).items() if k not in (
+                         "gains", "pushes", "replanning")},
+                     "replanning": (None if settings.replanning is None
+                                    else asdict(settings.replanning)),
                      "contact": asdict(settings.contact),
                      "pushes": [asdict(p) for p in settings.pushes],
                      "gains": asdict(settings.gains)},
@@ -584,6 +611,8 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
                        "variables": controller.n, "equalities": controller.n_eq,
                        "inequalities": controller.n_in},
     }
+    if loop_replanner is not None:
+        metrics["replan"] = loop_replanner.summary()
     return SimulationResult(
         robot=humanoid.name, joint_names=list(motion.joint_names),
         t=np.array(records["t"]), q=np.array(records["q"]), v=np.array(records["v"]),
