@@ -66,7 +66,7 @@ def test_the_bisection_brackets_the_threshold(threshold, high, tolerance):
 def test_the_experiment_config_and_tasks(tmp_path):
     quick = pe.ExperimentConfig.quick()
     cases, tasks = pe.experiment_tasks("push", quick, tmp_path)
-    assert len(cases) == 4 and len(tasks) == 4 * 8
+    assert len(cases) == 4 and len(tasks) == 4 * 8 + 2 * 8  # + the CWC plans re-planned
     assert {t.params["phase"] for t in tasks} == {"mid-single"}
     assert sorted({t.params["direction_deg"] for t in tasks}) == [45.0 * k for k in range(8)]
     cases, tasks = pe.experiment_tasks("slip", quick, tmp_path)

@@ -280,6 +280,9 @@ def _experiment(args) -> int:
     changes = {key: getattr(args, key) for key in ("robots", "terrains", "planners", "mus",
                                                   "phases", "directions")
                if getattr(args, key) is not None}
+    if args.controller is not None:
+        changes["controllers"] = (("open-loop", "replan") if args.controller == "all"
+                                  else (args.controller,))
     config = replace(config, **changes)
     result = run_experiment(args.kind, args.out, config, workers=args.workers,
                             scheduler=args.scheduler)
@@ -523,9 +526,15 @@ def build_parser() -> argparse.ArgumentParser:
     experiment.add_argument("--directions", type=_numbers, default=None,
                             help="push: directions [deg], 0 forward, 90 left (default: "
                             "0,45,...,315)")
+    experiment.add_argument("--controller", choices=["open-loop", "replan", "all"],
+                            default=None,
+                            help="push: track the plan open loop, re-plan it in the loop "
+                            "(CWC polytope plans; docs/replanning.md), or both (default: "
+                            "open-loop; --quick: all)")
     experiment.add_argument("--quick", action="store_true",
                             help="the minutes-long size: Talos on flat and tilted, ZMP and "
-                            "robust CWC, mid single support, mu 0.4,0.3,0.2")
+                            "robust CWC, mid single support, mu 0.4,0.3,0.2, both push "
+                            "controllers")
     experiment.add_argument("--workers", type=_positive_int, default=None,
                             help="worker processes of the local Dask cluster (default: one "
                             "a core)")

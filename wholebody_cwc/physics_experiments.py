@@ -25,6 +25,11 @@ Each experiment is many independent simulations, run as tasks of :func:`~.sweep.
 Planners (:data:`PLANNERS`): ``zmp`` (the ZMP baseline), and the CWC planner with the
 polytopic (a QP) or ellipsoidal (an SOCP) CoM region, with the ``robust`` or ``paper``
 objective.
+
+Controllers of the push experiment (:data:`CONTROLLERS`, issue 19): ``open-loop`` tracks the
+plan as planned; ``replan`` re-plans its centroidal references in the loop
+(:mod:`~.sim.replanning`, default :class:`~.sim.replanning.Replanning`; CWC polytope plans
+only: a ZMP or ellipsoid plan has no receding-horizon re-planner, those tasks are not made).
 """
 
 from __future__ import annotations
@@ -63,6 +68,8 @@ SLIP_LIMIT = 0.005
 #: the costliest; `stopped_on_slip` in the row).
 SLIP_STOP = 0.1
 KINDS = ("slip", "push")
+#: Controllers of the push experiment: the plan tracked open loop, or re-planned in the loop.
+CONTROLLERS = ("open-loop", "replan")
 
 
 @dataclass(frozen=True)
@@ -78,6 +85,7 @@ class ExperimentConfig:
         phases: Push phases (:data:`PUSH_PHASES`).
         directions: Push directions [deg] in the horizontal plane (0: forward +x, 90: left +y).
         tolerance: Bisection tolerance of the survived impulse [N s].
+        controllers: Push controllers (:data:`CONTROLLERS`).
     """
 
     robots: tuple = ("talos", "g1")
@@ -88,6 +96,7 @@ class ExperimentConfig:
     phases: tuple = PUSH_PHASES
     directions: tuple = tuple(range(0, 360, 45))
     tolerance: float = 1.0
+    controllers: tuple = ("open-loop",)
 
     def __post_init__(self) -> None:
         """Validate the names and numbers."""
@@ -96,6 +105,7 @@ class ExperimentConfig:
         _check_names("terrain", self.terrains, TERRAINS)
         _check_names("planner", self.planners, tuple(PLANNERS))
         _check_names("push phase", self.phases, PUSH_PHASES)
+        _check_names("controller", self.controllers, CONTROLLERS)
         for mu in self.mus:
             if not (isinstance(mu, (int, float)) and math.isfinite(mu) and 0 < mu <= 2):
                 raise InvalidInputError(f"friction mu = {mu!r}; expected 0 < mu <= 2.")
@@ -111,12 +121,13 @@ class ExperimentConfig:
         """The ``--quick`` size, minutes on 2 cores.
 
         Talos on flat (2 footsteps) and tilted (3), the ZMP and the robust polytope CWC
-        plans, mid single support, 8 directions, μ in {0.4, 0.3, 0.2}.
+        plans, mid single support, 8 directions, μ in {0.4, 0.3, 0.2}, both push controllers
+        (open loop and re-planning).
         """
         return cls(robots=("talos",), terrains=("flat", "tilted"),
                    planners=("zmp", "cwc-polytope-robust"),
                    steps=(("flat", 2), ("tilted", 3)), mus=(0.4, 0.3, 0.2),
-                   phases=("mid-single",))
+                   phases=("mid-single",), controllers=CONTROLLERS)
 
     def steps_for(self, terrain: str) -> int | None:
         """Footsteps of the walk on ``terrain`` (None: the walk's default)."""
@@ -257,48 +268,113 @@ def push_outcome(humanoid, motion, result) -> dict:
             "final_sole_error_m": error}
 
 
-def simulate_push(folder: str, phase: str, impulse) -> dict:
+def simulate_push(folder: str, phase: str, impulse, controller: str = "open-loop",
+                  replanner=None, replanning=None) -> dict:
     """Simulate a prepared walk with one 0.1 s push of ``impulse`` [N s] (3,) at ``phase``.
 
+    ``controller="replan"`` re-plans in the loop with ``replanner`` (:func:`_replanner`) and
+    ``replanning`` (a :class:`~.sim.replanning.Replanning`; None: the default).
+
     Returns:
-        :func:`push_outcome` with ``push_time_s``.
+        :func:`push_outcome` with ``push_time_s`` (and ``replan``, ``metrics["replan"]``
+        without its records, when re-planning).
     """
     from .sim.simulation import Push, SimulationSettings, simulate
 
     humanoid, plan, motion, boxes, dynamics = _load_case(folder)
     time = push_times(plan)[phase]
+    if controller != "replan":
+        replanning = None
+    elif replanning is None:
+        from .sim.replanning import Replanning
+
+        replanning = Replanning()
     settings = SimulationSettings(pushes=(Push(time, tuple(float(x) for x in impulse)),),
-                                  stop_slip=PUSH_SLIP_LIMIT)
+                                  stop_slip=PUSH_SLIP_LIMIT, replanning=replanning)
     result = simulate(humanoid, plan, motion, boxes, dynamics, settings,
-                      sim_model=_sim_model(folder, settings.friction_scale))
-    return {**push_outcome(humanoid, motion, result), "push_time_s": time}
+                      sim_model=_sim_model(folder, settings.friction_scale),
+                      replanner=replanner)
+    out = {**push_outcome(humanoid, motion, result), "push_time_s": time}
+    if replanning is not None:
+        out["replan"] = {key: value for key, value in result.metrics["replan"].items()
+                         if key not in ("records", "settings")}
+        out["replan_times_s"] = [r["wall_time_s"] for r in result.metrics["replan"]["records"]]
+    return out
+
+
+@functools.lru_cache(maxsize=4)
+def _replanner(folder: str, terrain: str, steps: int | None, planner: str):
+    """The receding-horizon re-planner of a prepared case, cached a worker.
+
+    Its problems and knot-ipm structures are kept from one simulation of the bisection to the
+    next.
+    """
+    from .sim.replanning import walk_replanner
+
+    humanoid, plan, _, _, _ = _load_case(folder)
+    kind, region, objective = PLANNERS[planner]
+    return walk_replanner(humanoid, plan, terrain, steps, region, objective)
+
+
+def replan_stats(outcomes: list[dict]) -> dict:
+    """``{count, median_s, max_s, infeasible, errors}`` over the re-plans of some simulations.
+
+    ``infeasible``: re-plans not solved (relaxed, failed or an error); ``errors``: re-plans
+    that raised (caught in the loop, counted here).
+    """
+    times = [t for outcome in outcomes for t in outcome.get("replan_times_s", [])]
+    stats = [outcome["replan"] for outcome in outcomes if outcome.get("replan")]
+    return {"count": len(times),
+            "median_s": float(np.median(times)) if times else None,
+            "max_s": float(np.max(times)) if times else None,
+            "infeasible": int(sum(s["infeasible"] for s in stats)),
+            "errors": int(sum(s["status_counts"]["error"] for s in stats))}
 
 
 def push_task(folder: str, phase: str, direction_deg: float, robot: str, terrain: str,
-              planner: str, tolerance: float = 1.0) -> dict:
+              planner: str, tolerance: float = 1.0, controller: str = "open-loop",
+              steps: int | None = None) -> dict:
     """The largest impulse a prepared walk survives at ``phase`` along ``direction_deg`` (task).
 
     The bracket starts at a quarter of the robot's mass in N s (Talos ~ 22 N s, G1 ~ 8 N s),
-    doubled while survived, then bisected to ``tolerance`` [N s].
+    doubled while survived, then bisected to ``tolerance`` [N s]. ``controller``
+    (:data:`CONTROLLERS`): ``open-loop`` or ``replan`` (``steps``: the walk's footsteps, to
+    rebuild its planner).
 
     Returns:
-        ``{planner, objective, robot, terrain, push_phase, direction_deg, survived_impulse_Ns,
-        margin_at_push, push_time_s, tried [[impulse, survived], ...], simulations}``.
+        ``{planner, objective, robot, terrain, controller, push_phase, direction_deg,
+        survived_impulse_Ns, margin_at_push, push_time_s, tried [[impulse, survived], ...],
+        simulations}``, and ``replan_stats`` (:func:`replan_stats` over the bisection's
+        simulations) with ``controller="replan"``.
     """
+    if controller not in CONTROLLERS:
+        raise InvalidInputError(
+            f"controller = {controller!r}; expected one of {', '.join(CONTROLLERS)}.")
     humanoid, plan, _, _, _ = _load_case(folder)
     time = push_times(plan)[phase]
     angle = math.radians(direction_deg)
     direction = np.array([math.cos(angle), math.sin(angle), 0.0])
+    replanner = (_replanner(folder, terrain, steps, planner) if controller == "replan"
+                 else None)
+    outcomes: list[dict] = []
 
     def survives(magnitude: float) -> bool:
-        return magnitude <= 0 or simulate_push(folder, phase, magnitude * direction)["survived"]
+        if magnitude <= 0:
+            return True
+        outcome = simulate_push(folder, phase, magnitude * direction, controller, replanner)
+        outcomes.append(outcome)
+        return outcome["survived"]
 
     high = max(4.0, round(0.25 * humanoid.mass))
     survived, tried = largest_survived(survives, high, tolerance)
-    return {**_case_fields(robot, terrain, planner), "push_phase": phase,
-            "direction_deg": float(direction_deg), "survived_impulse_Ns": survived,
-            "margin_at_push": float(np.interp(time, plan.t, plan.margin)),
-            "push_time_s": time, "tried": tried, "simulations": len(tried)}
+    row = {**_case_fields(robot, terrain, planner), "controller": controller,
+           "push_phase": phase, "direction_deg": float(direction_deg),
+           "survived_impulse_Ns": survived,
+           "margin_at_push": float(np.interp(time, plan.t, plan.margin)),
+           "push_time_s": time, "tried": tried, "simulations": len(tried)}
+    if controller == "replan":
+        row["replan_stats"] = replan_stats(outcomes)
+    return row
 
 
 # ------------------------------------------------------------------------------ the sweep
@@ -322,11 +398,15 @@ def experiment_tasks(kind: str, config: ExperimentConfig, out) -> tuple[list, li
                                         {**common, "folder": folder, "mu": float(mu)})
                               for mu in config.mus]
                 else:
-                    tasks += [SweepTask(f"push-{key}-{phase}-{int(d):03d}deg",
+                    tasks += [SweepTask(f"push-{key}-{controller}-{phase}-{int(d):03d}deg",
                                         f"{__name__}:push_task",
                                         {**common, "folder": folder, "phase": phase,
                                          "direction_deg": float(d),
-                                         "tolerance": float(config.tolerance)})
+                                         "tolerance": float(config.tolerance),
+                                         "controller": controller,
+                                         "steps": config.steps_for(terrain)})
+                              for controller in config.controllers
+                              if controller == "open-loop" or _replannable(planner)
                               for phase in config.phases for d in config.directions]
     return cases, tasks
 
@@ -373,6 +453,12 @@ def run_experiment(kind: str, out, config: ExperimentConfig | None = None, *,
             "skipped": case_report.skipped + report.skipped, "figures": paths}
 
 
+def _replannable(planner: str) -> bool:
+    """Whether a planner's plans can be re-planned in the loop (CWC with polytope regions)."""
+    kind, region, _ = PLANNERS[planner]
+    return kind == "cwc" and "ellipsoid" not in region
+
+
 def _task_case(task: SweepTask) -> str:
     return case_key(task.params["robot"], task.params["terrain"], task.params["planner"])
 
@@ -390,9 +476,13 @@ def failure_mu(rows: list[dict]) -> dict:
 
 
 def rank_correlation(rows: list[dict]) -> float | None:
-    """Spearman's rank correlation of the margin at the push against the survived impulse."""
+    """Spearman's rank correlation of the margin at the push against the survived impulse.
+
+    Over the open-loop rows only (the margin is the plan's; a re-planning run tracks others).
+    """
     from scipy.stats import spearmanr
 
+    rows = [row for row in rows if row.get("controller", "open-loop") == "open-loop"]
     margins = [row["margin_at_push"] for row in rows]
     impulses = [row["survived_impulse_Ns"] for row in rows]
     if len(rows) < 3 or len(set(margins)) < 2 or len(set(impulses)) < 2:
@@ -423,16 +513,31 @@ def format_table(kind: str, rows: list[dict]) -> str:
         lines.append(f"{robot} {terrain} {phase}: survived impulse [N s] by direction [deg]")
         lines.append(f"  {'planner':21} " + " ".join(f"{d:>5.0f}" for d in directions)
                      + "   margin")
-        for planner in sorted({row["planner"] for row in group}):
-            by = {row["direction_deg"]: row for row in group if row["planner"] == planner}
+        for label in sorted({_label(row) for row in group}):
+            by = {row["direction_deg"]: row for row in group if _label(row) == label}
             cells = " ".join(f"{by[d]['survived_impulse_Ns']:5.1f}" if d in by else "    -"
                              for d in directions)
             margin = next(iter(by.values()))["margin_at_push"]
-            lines.append(f"  {planner:21} {cells}   {margin:6.2f}")
+            lines.append(f"  {label:21} {cells}   {margin:6.2f}")
+            stats = [row["replan_stats"] for row in by.values() if row.get("replan_stats")]
+            if stats:
+                times = [s["max_s"] for s in stats if s["max_s"] is not None]
+                medians = [s["median_s"] for s in stats if s["median_s"] is not None]
+                lines.append(
+                    f"  {'':21} re-plans {sum(s['count'] for s in stats)}, median "
+                    f"{np.median(medians) if medians else float('nan'):.3f} s, max "
+                    f"{max(times, default=float('nan')):.3f} s, infeasible "
+                    f"{sum(s['infeasible'] for s in stats)}, errors "
+                    f"{sum(s['errors'] for s in stats)}")
     rho = rank_correlation(rows)
     lines.append("rank correlation of margin at the push against survived impulse: "
                  + (f"{rho:.2f}" if rho is not None else "n/a"))
     return "\n".join(lines)
+
+
+def _label(row: dict) -> str:
+    """A push row's planner, with ``+replan`` when it re-planned in the loop."""
+    return row["planner"] + ("+replan" if row.get("controller") == "replan" else "")
 
 
 def slip_figures(rows: list[dict], folder) -> dict:
@@ -502,21 +607,21 @@ def push_figures(rows: list[dict], folder) -> dict:
     fig = plt.figure(figsize=(4.2 * len(groups), 4.2))
     for k, ((robot, terrain, phase), group) in enumerate(sorted(groups.items())):
         ax = fig.add_subplot(1, len(groups), k + 1, projection="polar")
-        for planner in sorted({r["planner"] for r in group}):
-            mine = sorted((r for r in group if r["planner"] == planner),
+        for label in sorted({_label(r) for r in group}):
+            mine = sorted((r for r in group if _label(r) == label),
                           key=lambda r: r["direction_deg"])
             angles = [math.radians(r["direction_deg"]) for r in mine]
             values = [r["survived_impulse_Ns"] for r in mine]
-            ax.plot(angles + angles[:1], values + values[:1], "o-", label=planner)
+            ax.plot(angles + angles[:1], values + values[:1], "o-", label=label)
         ax.set_title(f"{robot}, {terrain}, {phase}\nsurvived impulse [N s]", fontsize=9)
         ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(-0.1, -0.15))
     fig.tight_layout()
     paths = {"push_polar": _save(fig, folder / "push_polar.png")}
     fig, ax = plt.subplots(figsize=(5, 3.8))
-    for planner in sorted({r["planner"] for r in rows}):
-        mine = [r for r in rows if r["planner"] == planner]
+    for label in sorted({_label(r) for r in rows}):
+        mine = [r for r in rows if _label(r) == label]
         ax.plot([r["margin_at_push"] for r in mine], [r["survived_impulse_Ns"] for r in mine],
-                "o", alpha=0.7, label=planner)
+                "o", alpha=0.7, label=label)
     rho = rank_correlation(rows)
     ax.set(xlabel="plan's CWC margin at the push", ylabel="survived impulse [N s]",
            title="rank correlation " + (f"{rho:.2f}" if rho is not None else "n/a"))

@@ -525,7 +525,7 @@ def simulate(humanoid, plan, motion, boxes=None, dynamics=None,
                     if ratio > friction_ratio:
                         friction_ratio, friction_time = ratio, t
             planned, distance = ref.com, deviation
-            if loop_replanner is not None:  # a fall is judged against the nominal plan
+            if loop_replanner is not None and step >= 0:  # judged against the nominal plan
                 planned = loop_replanner.nominal_com
                 distance = float(np.linalg.norm(com - planned))
             if com[2] < planned[2] - settings.fall_drop or distance > settings.fall_distance:
