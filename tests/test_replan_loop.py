@@ -144,8 +144,9 @@ def test_the_controller_option_makes_keyed_tasks_and_rows(case, tmp_path):
     assert args.controller == "all"
     # one re-planning push in physics (the detector alone: a few re-plans), its row fields
     folder, humanoid, plan, motion, _, _, replanner = case
-    outcome = pe.simulate_push(folder, "mid-single", (0.0, 10.0, 0.0), "replan", replanner,
-                               Replanning(rate=None, min_interval=0.05))
+    outcome = pe.simulate_push(folder, "mid-single", (0.0, 20.0, 0.0), "replan", replanner,
+                               Replanning(rate=None, velocity_threshold=0.05,
+                                          min_interval=0.05))
     assert outcome["survived"], outcome
     assert outcome["replan"]["count"] == len(outcome["replan_times_s"]) >= 1
     assert outcome["replan"]["reasons"]["disturbance"] == outcome["replan"]["count"]
