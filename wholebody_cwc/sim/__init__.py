@@ -9,7 +9,8 @@ visualization and the application:
 * :mod:`.reference`: what the controller tracks (:class:`WalkReference`);
 * :mod:`.controller`: the inverse-dynamics QP solved by ProxSuite (:class:`ControllerQP`);
 * :mod:`.simulation`: the loop, the contact switches and the judgement (:func:`simulate`,
-  :class:`SimulationResult`).
+  :class:`SimulationResult`);
+* :mod:`.replanning`: the CWC plan re-planned in the loop (``Replanning``, ``walk_replanner``).
 """
 
 from .controller import ControllerGains, ControllerQP, FootContact, QPData
