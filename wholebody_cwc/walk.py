@@ -300,6 +300,52 @@ def default_friction_edges(schedule: ContactSchedule) -> int:
     return TILTED_FRICTION_EDGES if tilted else LEVEL_FRICTION_EDGES
 
 
+def walk_replanner(humanoid, plan, terrain: str, steps: int | None, region: str = "derived",
+                   objective: str = "robust", replanning=None):
+    """The :class:`RecedingHorizonPlanner` of a built-in walk's plan (as ``run_walk`` plans it).
+
+    Rebuilds the walk's :class:`~wholebody_cwc.CwcPlanner` (the schedule of
+    :func:`walk_schedule`, the CoM regions, the objective) and checks that
+    ``plan`` is on its schedule.
+
+    Args:
+        humanoid: The :class:`~wholebody_cwc.Humanoid`.
+        plan: The walk's CWC :class:`~wholebody_cwc.CentroidalPlan` (e.g. from ``plan.json``).
+        terrain: The built-in terrain (``flat``, ``tilted``, ``stairs``).
+        steps: Footsteps (None: the terrain's default).
+        region: CoM region kind (polytopes: ``derived`` or ``paper-box``).
+        objective: ``robust`` or ``paper``.
+        replanning: The :class:`~.sim.replanning.Replanning` settings (horizon, terminal,
+            momentum bound; None: the defaults).
+
+    Raises:
+        InvalidInputError: a ZMP plan, or a plan that is not on the walk's schedule.
+    """
+    from .planning.receding import RecedingHorizonPlanner
+    from .sim.replanning import Replanning
+    from .wholebody.dynamics import plan_pyramid
+
+    replanning = replanning or Replanning()
+    if getattr(plan, "planner", None) != "cwc":
+        raise InvalidInputError(
+            f"plan of planner {getattr(plan, 'planner', None)!r}; re-planning needs a CWC plan "
+            "(the ZMP baseline has no receding-horizon re-planner): use a cwc walk.")
+    _, _, _, schedule = walk_schedule(terrain, humanoid, steps)
+    if schedule.n_knots != plan.n_knots or not np.allclose(schedule.t, plan.t):
+        raise InvalidInputError(
+            f"the {terrain} walk of {steps} steps has {schedule.n_knots} knots, the plan "
+            f"{plan.n_knots}; give the terrain and steps the plan was made for.")
+    n_edges, kind = plan_pyramid(plan)  # the plan's friction pyramid (8 edges on tilted soles)
+    planner = CwcPlanner(schedule, humanoid.mass, humanoid.name,
+                         regions=region_of_kind(region, "derived"),
+                         nominal_com_height=humanoid.nominal_com_height, objective=objective,
+                         margin_lower_bound=plan.extra.get("margin_lower_bound", 0.0),
+                         n_edges=n_edges, pyramid=kind)
+    return RecedingHorizonPlanner(planner, plan, replanning.horizon,
+                                  terminal=replanning.terminal,
+                                  momentum_bound=replanning.momentum_bound)
+
+
 def walk_plan_weights(objective: str = "robust", momentum_passes: int = 1):
     """The walk's CWC weights: ``(first plan, momentum re-plans)`` (:class:`CwcWeights`).
 
