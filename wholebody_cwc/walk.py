@@ -292,11 +292,7 @@ def default_friction_edges(schedule: ContactSchedule) -> int:
     against ``tan 15° = 0.268``, and Talos's plan kept a margin of 7.6 where 8 edges give
     17.8), else :data:`LEVEL_FRICTION_EDGES` (4, the paper's).
     """
-    tilted = any(
-        float(contact.normal[2]) < 1.0 - 1e-9
-        for phase in schedule.phases
-        for contact in phase.contacts
-    )
+    tilted = any(contact.is_tilted for phase in schedule.phases for contact in phase.contacts)
     return TILTED_FRICTION_EDGES if tilted else LEVEL_FRICTION_EDGES
 
 

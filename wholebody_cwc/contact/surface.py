@@ -181,6 +181,11 @@ class ContactSurface:
         return self.rotation[:, 2]
 
     @property
+    def is_tilted(self) -> bool:
+        """Whether the surface normal is off the vertical (a stance there needs friction)."""
+        return bool(self.normal[2] < 1.0 - 1e-9)
+
+    @property
     def points(self) -> np.ndarray:
         """Polygon vertices in world [m], (M, 3): the contact points of eq. 1."""
         local = np.hstack([self.vertices, np.zeros((len(self.vertices), 1))])

@@ -383,7 +383,7 @@ class CwcPlanner:
         ):
             gated = _intersect(region, box)
             if not at_rest(index, gated) and any(
-                c.normal[2] < 1 - 1e-9 for c in self.schedule.phases[index].contacts
+                c.is_tilted for c in self.schedule.phases[index].contacts
             ):
                 alone = ContactSchedule.from_phases([self.schedule.phases[index]], 1.0)
                 try:

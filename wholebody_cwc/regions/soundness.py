@@ -144,7 +144,7 @@ def soundness_check(
                 phase=k,
                 kind=phase.kind,
                 feet=tuple(phase.feet),
-                tilted=any(c.normal[2] < 1 - 1e-9 for c in phase.contacts),
+                tilted=any(c.is_tilted for c in phase.contacts),
                 n_points=len(points),
                 n_reached=reached,
                 max_error=max_error,

@@ -252,9 +252,11 @@ class LoopReplanner:
                     or (settings.velocity_threshold is not None and float(np.linalg.norm(
                         velocity - sample.com_velocity)) > settings.velocity_threshold)):
                 reason = "disturbance"
-            if reason is not None:
+            if reason is not None:  # the new plan's references from this step on
                 record = self._replan(t, reason, com, velocity, momentum, error)
-        self.apply(sample, t)
+                self.apply(sample, t)
+        else:
+            self.apply(sample, t)
         return record
 
     def _replan(self, t, reason, com, velocity, momentum, error) -> ReplanRecord:

@@ -80,9 +80,10 @@ class TrackingWeights:
             [1/(rad/s)²] (full error correction at every step); the orientation's weight at
             lift-off and touch-down.
         swing_orientation_mid: The swing sole's orientation weight at mid-swing
-            [1/(rad/s)²]; it follows ``w_mid + (swing_foot - w_mid) cos²(π u)`` over the
-            normalized swing time u, so the sole leaves and lands in its foothold's
-            orientation but the ankle is not held to the slerped orientation in between
+            [1/(rad/s)²]; it follows ``w_mid + (swing_foot - w_mid) cos(π u)^16`` over the
+            normalized swing time u (:func:`swing_orientation_weight`), so the sole leaves and
+            lands in its foothold's orientation but the ankle is not held to the slerped
+            orientation in between
             (on Talos's tilted course, holding it drove the swing ankle pitch into its limit
             at mid-swing and the whole body, arms at their velocity limits, made up for it).
         regularization: All velocities toward zero [1/(rad/s)²] (keeps the QP well posed).
@@ -346,6 +347,7 @@ class _Targets:
                 inside = (times >= hold.start - 1e-9) & (times <= hold.end + 1e-9)
                 position[inside] = hold.position
                 rotation[inside] = hold.rotation
+            phase = np.full(m, np.nan)
             for item in schedule.swings:
                 if item.foot != foot:
                     continue
@@ -354,10 +356,6 @@ class _Targets:
                     position[inside], rotation[inside] = swing_trajectory(
                         item, times[inside], swing
                     )
-            phase = np.full(m, np.nan)
-            for item in schedule.swings:
-                if item.foot == foot:
-                    inside = (times > item.start + 1e-9) & (times < item.end - 1e-9)
                     phase[inside] = (times[inside] - item.start) / (item.end - item.start)
             self.swing_phase[foot] = phase
             self.contact[foot] = contact
